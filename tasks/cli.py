@@ -274,6 +274,7 @@ def _simulate(args, pending, plot_dir) -> int:
     from bravo_sim.tasks.placement import run_geometry
 
     plan = planner.plan(args.scenario, **run_geometry(args, planner))
+    _say_drawn_geometry(args, plan)
     # The log records the run's parameters, not where its outputs went: same run, same bytes.
     parameters = {k: v for k, v in vars(args).items() if k not in ("log", "no_log", "plots", "json", "live", "port", "speed", "video", "camera")}
     stem = pending.path.stem if pending is not None else unique_stem(args.scenario)
@@ -302,6 +303,20 @@ def _simulate(args, pending, plot_dir) -> int:
     _write_plots(result, plot_dir, stem, args.scenario)
     _report(result.metrics, args)
     return EXIT_OK if result.metrics["success"] else EXIT_FAILED
+
+
+def _say_drawn_geometry(args, plan) -> None:
+    """What --random-fish / --random-patch drew, so that a run can be told apart from its JSON alone."""
+    if args.random_fish:
+        fish = plan.fish
+        print(f"bravo-sim: fish drawn from seed {args.seed}: x {fish.x:.3f} m, y {fish.y:.3f} m, yaw {fish.yaw:.3f} rad",
+              file=sys.stderr, flush=True)
+    if args.random_patch:
+        patch = plan.patch
+        how = "as asked" if args.radius is not None else "the largest that fits"
+        print(f"bravo-sim: patch drawn from seed {args.seed}: angle {patch.angle:.3f} rad, height {patch.height:.3f} m, "
+              f"circle radius {patch.radius:.2f} m ({how})",
+              file=sys.stderr, flush=True)
 
 
 def _write_plots(result, plot_dir, stem: str, scenario: str) -> None:

@@ -49,6 +49,9 @@ def json_safe(value):
 def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, fish_start, limits, sim_time: float) -> dict:
     """Metrics of a finished (or stopped) run; ``success`` judges the scenario's criteria.
 
+    ``missed`` lists each criterion the run missed with the figure that missed it (e.g.
+    ``"circle: max path error 21.7 mm > 5 mm"``); ``success`` is true when it is empty.
+
     Args:
         plan: The :class:`bravo_sim.tasks.scenarios.Plan` followed.
         config: Its :class:`bravo_sim.tasks.runner.RunConfig`.
@@ -92,7 +95,7 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
         joint_limit_excess_rad=excess,
         deepest_unintended_contact_mm=1e3 * contact,
     )
-    success = n > 0
+    missed = [] if n else ["no control tick was recorded"]
     phases = {}
     for phase in plan.phases:
         mask = (rec.time >= phase.start) & (rec.time <= phase.end) if n else np.zeros(0, bool)
@@ -100,7 +103,8 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
             continue
         distance = phase.curve.distance(rec.tcp_pos[mask])
         phases[phase.name] = {"max_path_error_mm": 1e3 * float(distance.max()), "tolerance_mm": 1e3 * phase.tolerance}
-        success &= bool(distance.max() <= phase.tolerance)
+        if not distance.max() <= phase.tolerance:
+            missed.append(f"{phase.name}: max path error {1e3 * distance.max():.1f} mm > {1e3 * phase.tolerance:g} mm")
     result["phases"] = phases
     if plan.scenario == "fish_pickup":
         tcp = bravo_sim.ArmIndex.of(plant).tcp_site
@@ -108,17 +112,24 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
         lifted = float(data.xpos[fish][2] - fish_start[2])
         result["fish_to_tcp_mm"] = 1e3 * held
         result["fish_lifted_mm"] = 1e3 * lifted
-        success &= held <= FISH_HELD_DISTANCE and lifted >= FISH_LIFTED_CLEARANCE
+        if not held <= FISH_HELD_DISTANCE:
+            missed.append(f"fish not held: {1e3 * held:.1f} mm from the tcp > {1e3 * FISH_HELD_DISTANCE:g} mm")
+        if not lifted >= FISH_LIFTED_CLEARANCE:
+            missed.append(f"fish not lifted: {1e3 * lifted:.1f} mm < {1e3 * FISH_LIFTED_CLEARANCE:g} mm")
     if plan.scenario in ("fish_pickup", "tank_cleaning"):
-        success &= excess <= JOINT_LIMIT_TOLERANCE
-        if config.contacts:
-            success &= contact <= CONTACT_TOLERANCE  # the case studies must be collision-free
+        if not excess <= JOINT_LIMIT_TOLERANCE:
+            missed.append(f"joint-range excess {1e3 * excess:.2f} mrad > {1e3 * JOINT_LIMIT_TOLERANCE:g} mrad")
+        if config.contacts and not contact <= CONTACT_TOLERANCE:  # the case studies must be collision-free
+            missed.append(f"unintended contact {1e3 * contact:.2f} mm deep > {1e3 * CONTACT_TOLERANCE:g} mm")
     if plan.thesis_reference:
         result["thesis"] = plan.thesis_reference
         final, worst = result["final_tcp_error_mm"], result["max_tcp_error_mm"]
-        if plan.scenario == "thesis_pickup":
-            success &= final is not None and final < plan.thesis_reference["thesis_end_error_mm"]
-        elif plan.scenario == "thesis_cleaning":
-            success &= worst is not None and worst < plan.thesis_reference["thesis_max_error_mm"]
-    result["success"] = bool(success)
+        if plan.scenario == "thesis_pickup" and final is not None:
+            if not final < plan.thesis_reference["thesis_end_error_mm"]:
+                missed.append(f"final tcp error {final:.1f} mm >= the thesis' {plan.thesis_reference['thesis_end_error_mm']:g} mm")
+        elif plan.scenario == "thesis_cleaning" and worst is not None:
+            if not worst < plan.thesis_reference["thesis_max_error_mm"]:
+                missed.append(f"max tcp error {worst:.1f} mm >= the thesis' {plan.thesis_reference['thesis_max_error_mm']:g} mm")
+    result["success"] = not missed
+    result["missed"] = missed
     return result

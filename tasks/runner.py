@@ -300,7 +300,7 @@ def run(
                 "scenario": plan.scenario,
                 "status": status,
                 "success": status == "ok",
-                "error": str(divergence) if divergence else None,
+                "error": str(divergence) if divergence else _missed_error(metrics) if status == "failed" else None,
                 **{k: v for k, v in metrics.items() if k not in ("scenario", "success")},
                 "holding_torque_ratio": holding,
                 "loop_wall_time_s": loop_wall,
@@ -367,6 +367,11 @@ def _parameters(config: RunConfig) -> dict:
         "drag_model": config.drag_model,
         "arm": config.arm,
     }
+
+
+def _missed_error(metrics: dict) -> str:
+    """What a failed run's ``error`` says: each criterion it missed, with the figure."""
+    return "missed " + "; ".join(metrics["missed"])
 
 
 def _finite_prefix(recording: Recording) -> int:

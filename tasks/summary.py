@@ -17,7 +17,10 @@ def format_summary(metrics: dict) -> str:
     status = metrics.get("status", "ok" if metrics.get("success") else "failed")
     word = {"ok": "SUCCESS", "failed": "FAILED", "diverged": "DIVERGED", "interrupted": "INTERRUPTED"}[status]
     lines = [f"{metrics['scenario']}: {word}"]
-    if metrics.get("error"):
+    missed = metrics.get("missed") or []
+    if status == "failed" and missed:
+        lines.extend(f"  MISSED            {criterion}" for criterion in missed)
+    elif metrics.get("error"):
         lines.append(f"  error             {metrics['error']}")
     lines.append(
         f"  tool error        rms {_mm(metrics.get('rms_tcp_error_mm'))}, max {_mm(metrics.get('max_tcp_error_mm'))}, "
@@ -30,6 +33,11 @@ def format_summary(metrics: dict) -> str:
             f"  torque            max |tau|/limit {metrics['max_torque_ratio']:.2f}, "
             f"{metrics['time_in_saturation_s']:.2f} s of {metrics['sim_time_s']:.2f} s in saturation"
         )
+        if metrics["max_torque_ratio"] > 1.0:
+            lines.append(
+                "                    (over 1: the controller asked for more torque than the motor gives; "
+                "the motor delivered its limit, and tracking suffered there)"
+            )
     holding = metrics.get("holding_torque_ratio")
     if holding is not None and holding > 1.0:
         lines.append(f"  holding torque    the current needs {holding:.3g}x the motor limit to hold the start pose")

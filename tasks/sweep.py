@@ -205,7 +205,7 @@ def run_one(spec: RunSpec, plan, log_dir: str | None) -> dict:
         if log and os.path.exists(log):
             os.unlink(log)  # a previous attempt of this very run, cut before it was recorded
         metrics = run(plan, config, log, metadata={"run_id": spec.run_id, "config": json.dumps(spec.parameters())}).metrics
-        status, error = metrics["status"], None
+        status, error = metrics["status"], metrics.get("error")
     except DivergenceError as exc:
         metrics = exc.result.metrics if getattr(exc, "result", None) else {}
         status, error = "diverged", str(exc)

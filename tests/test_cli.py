@@ -153,3 +153,49 @@ def test_time_in_saturation_never_exceeds_the_simulated_time(capsys):
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert code in (0, 1) and report["status"] in ("ok", "failed")
     assert 0 < report["time_in_saturation_s"] <= report["sim_time_s"]
+
+
+def test_a_failed_run_names_each_missed_criterion_with_its_figure(capsys):
+    # A dry (land-arm) controller sags ~21 mm under water: the 5 mm path tolerance is missed.
+    code = cli.main(["run", "fish_pickup", "--controller-model", "dry", "--no-log", "--json"])
+    out = capsys.readouterr().out.strip().splitlines()
+    report = json.loads(out[-1])
+    assert code == 1 and report["status"] == "failed"
+    assert report["missed"], "a failed run must list what it missed"
+    descend = report["phases"]["descend"]
+    expected = f"descend: max path error {descend['max_path_error_mm']:.1f} mm > {descend['tolerance_mm']:g} mm"
+    assert expected in report["missed"]
+    assert report["error"] == "missed " + "; ".join(report["missed"])
+    assert any(line.strip() == f"MISSED            {expected}" for line in out)
+
+
+def test_a_successful_run_misses_nothing_and_has_no_error(capsys):
+    assert cli.main(["run", "tank_cleaning", "--no-log", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert report["missed"] == [] and report["error"] is None
+
+
+def test_a_torque_ratio_over_one_is_explained():
+    from bravo_sim.tasks.summary import format_summary
+
+    metrics = {
+        "scenario": "tank_cleaning", "status": "failed", "success": False, "error": "missed x", "missed": ["x"],
+        "rms_tcp_error_mm": 1.0, "max_tcp_error_mm": 2.0, "final_tcp_error_mm": 1.0, "max_torque_ratio": 1.3,
+        "time_in_saturation_s": 0.4, "sim_time_s": 9.0, "joint_limit_excess_rad": 0.0, "deepest_unintended_contact_mm": 0.0,
+    }
+    assert "more torque than the motor gives" in format_summary(metrics)
+    assert "more torque than the motor gives" not in format_summary({**metrics, "max_torque_ratio": 0.9})
+
+
+@pytest.mark.parametrize("scenario, flag", [("fish_pickup", "--random-fish"), ("tank_cleaning", "--random-patch")])
+def test_random_geometry_is_said_on_stderr(capsys, scenario, flag):
+    cli.main(["run", scenario, flag, "--seed", "3", "--no-log", "--json"])
+    captured = capsys.readouterr()
+    report = json.loads(captured.out.strip().splitlines()[-1])
+    if scenario == "fish_pickup":
+        x, y, yaw = report["fish"]
+        assert f"fish drawn from seed 3: x {x:.3f} m, y {y:.3f} m, yaw {yaw:.3f} rad" in captured.err
+    else:
+        angle, height, radius = report["patch"]
+        assert (f"patch drawn from seed 3: angle {angle:.3f} rad, height {height:.3f} m, circle radius {radius:.2f} m "
+                "(the largest that fits)") in captured.err
