@@ -48,6 +48,18 @@ def install() -> None:
         signal.signal(signum, _raise)
 
 
+def ignore() -> None:
+    """Ignore SIGINT and SIGTERM from now on (main thread only; a no-op elsewhere).
+
+    For a process whose work is done: unlike a Python handler, an ignored signal stays ignored
+    through the interpreter's shutdown, which resets Python-level handlers to the default.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return
+    for signum in HANDLED:
+        signal.signal(signum, signal.SIG_IGN)
+
+
 @contextlib.contextmanager
 def deferred() -> Iterator[None]:
     """Hold SIGINT and SIGTERM until the block ends, then act on the first one received

@@ -378,6 +378,22 @@ def main(argv: list[str] | None = None) -> int:
     return EXIT_FAILED
 
 
+def console_main() -> None:
+    """The ``bravo-sim`` script: :func:`main`, then exit with the run's own code.
+
+    Once the work is done, its outputs written and flushed, a signal can no longer change the
+    outcome: SIGINT and SIGTERM are ignored from then on. Python's own shutdown would otherwise
+    put them back to the default action, and a SIGTERM during teardown (a scheduler's, a
+    ``timeout``'s) would end a finished run as killed (143).
+    """
+    code = EXIT_FAILED
+    try:
+        code = main()
+    finally:
+        interrupts.ignore()
+    sys.exit(code)
+
+
 def signal_name(signum: int) -> str:
     """``SIGINT``, ``SIGTERM``, ..."""
     import signal
@@ -386,4 +402,4 @@ def signal_name(signum: int) -> str:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

@@ -146,3 +146,25 @@ def test_deferred_signals_act_after_the_block_as_the_previous_handler_would():
     finally:
         signal.signal(signal.SIGTERM, previous)
         signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+TEARDOWN_SIGTERM = """
+import os, signal, sys
+sys.argv = ["bravo-sim", *sys.argv[1:]]
+from bravo_sim.tasks import cli
+
+
+class Late:
+    def __del__(self):  # runs in the interpreter's teardown, after Python has reset its signal handlers
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+late = Late()
+cli.console_main()
+"""
+
+
+@pytest.mark.parametrize("argv, code", [(["run", "nonsense"], 2), (["water", "--duration", "0.05", "--json"], 0)])
+def test_a_sigterm_after_the_work_is_done_keeps_the_runs_own_exit_code(tmp_path, argv, code):
+    result = subprocess.run([sys.executable, "-c", TEARDOWN_SIGTERM, *argv], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert result.returncode == code, result.stderr
