@@ -19,6 +19,7 @@ from __future__ import annotations
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import mujoco
@@ -147,16 +148,27 @@ def sweep_figures(directory: Path, workers: int, arm: str = "bravo7_2020") -> di
     return figures
 
 
-def bench(workers: int | None = None, arm: str = "bravo7_2020") -> dict:
-    """Every figure; the top-level keys are the case studies' worst (lowest) ratios."""
+STAGES = len(SCENARIO_CASES) + 1
+"""What :func:`bench` tells ``progress`` of: each case study, then the sweeps."""
+
+
+def bench(workers: int | None = None, arm: str = "bravo7_2020", progress: Callable[[int], None] | None = None) -> dict:
+    """Every figure; the top-level keys are the case studies' worst (lowest) ratios, and
+    ``targets`` / ``missed_targets`` hold them against TARGETS. ``progress(1)`` is told of
+    each of the STAGES as it ends."""
     from bravo_sim.tasks.sweep import usable_cores
 
     workers = workers or usable_cores()
+    tell = progress or (lambda n: None)
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [scenario_figures(s, Path(tmp), arm) for s in SCENARIO_CASES]
+        cases = []
+        for scenario in SCENARIO_CASES:
+            cases.append(scenario_figures(scenario, Path(tmp), arm))
+            tell(1)
         sweeps = sweep_figures(Path(tmp), workers, arm)
+        tell(1)
     one, many = sweeps[1], sweeps[max(sweeps)]
-    return {
+    figures = {
         "physics_steps_per_s": min(c["physics_steps_per_s"] for c in cases),
         "closed_loop_steps_per_s": min(c["idc"]["loop_steps_per_s"] for c in cases),
         "closed_loop_ratio": min(c["idc"]["loop_ratio"] for c in cases),
@@ -176,6 +188,9 @@ def bench(workers: int | None = None, arm: str = "bravo7_2020") -> dict:
         "cases": cases,
         "sweeps": {str(k): v for k, v in sweeps.items()},
     }
+    figures["targets"] = check_targets(figures)
+    figures["missed_targets"] = [t["name"] for t in figures["targets"] if not t["met"]]
+    return figures
 
 
 def format_bench(figures: dict) -> str:
@@ -193,10 +208,34 @@ def format_bench(figures: dict) -> str:
     for n, s in figures["sweeps"].items():
         lines.append(f"sweep on {n} worker(s): {s['runs']} runs in {s['wall_s']:.1f} s, {s['runs_per_s']:.2f} runs/s, "
                      f"{s['runs_per_cpu_s']:.2f} runs per CPU-s, overhead {100 * s['overhead']:.0f} %")
-    lines.append(
-        f"targets: loop >= 0.6 (got {figures['closed_loop_ratio']:.2f}), robust loop >= 0.55 ({figures['robust_loop_ratio']:.2f}), "
-        f"whole >= 0.45 ({figures['whole_run_ratio']:.2f}), >= 20x real time ({figures['real_time_factor']:.0f}x), "
-        f"planning <= 250 ms ({figures['plan_ms']:.0f}), {figures['sweep_workers']} workers >= 1.7x one "
-        f"({figures['sweep_speedup']:.2f}x), sweep overhead < 10 % ({100 * figures['sweep_overhead']:.0f} %)"
-    )
+    lines.append("targets:")
+    for target in check_targets(figures):
+        mark = "ok    " if target["met"] else "MISSED"
+        lines.append(f"  {mark} {target['name']:<36} {target['value']:8.3g}  (target {target['op']} {target['target']:g})")
     return "\n".join(lines)
+
+
+TARGETS = (
+    ("closed loop / bare mj_step (idc)", "closed_loop_ratio", ">=", 0.6),
+    ("closed loop / bare mj_step (robust)", "robust_loop_ratio", ">=", 0.55),
+    ("whole run / bare mj_step", "whole_run_ratio", ">=", 0.45),
+    ("x real time (whole run)", "real_time_factor", ">=", 20.0),
+    ("planning and its checks [ms]", "plan_ms", "<=", 250.0),
+    ("sweep speed-up, all workers / one", "sweep_speedup", ">=", 1.7),
+    ("sweep overhead beyond the runs", "sweep_overhead", "<", 0.10),
+)
+"""(what, figure key, comparison, target) of ``bravo-sim bench``: the project's speed goals."""
+
+_COMPARE = {">=": lambda a, b: a >= b, "<=": lambda a, b: a <= b, "<": lambda a, b: a < b}
+
+
+def check_targets(figures: dict) -> list[dict]:
+    """Each of TARGETS with its measured value and whether it is met (the speed-up only
+    counts with more than one worker)."""
+    out = []
+    for name, key, op, target in TARGETS:
+        if key == "sweep_speedup" and figures["sweep_workers"] < 2:
+            continue
+        value = figures[key]
+        out.append({"name": name, "key": key, "value": value, "op": op, "target": target, "met": bool(_COMPARE[op](value, target))})
+    return out

@@ -280,13 +280,21 @@ def _simulate(args, pending, plot_dir) -> int:
     stem = pending.path.stem if pending is not None else unique_stem(args.scenario)
     print(f"bravo-sim: {args.scenario} planned and checked in {1e3 * (plan.planning_time_s + plan.verification_time_s):.0f} ms; simulating "
           f"{plan.trajectory.duration:.1f} s", file=sys.stderr, flush=True)
-    recorder = None
+    recorder = progress = on_tick = None
     if args.video:
+        from bravo_sim.tasks.progress import Progress
+        from bravo_sim.tasks.runner import LOG_EVERY
         from bravo_sim.tasks.video import RunVideo
 
         recorder = RunVideo(plan, config, args.video, args.camera)
+        # Rendering costs ~50 ms a frame: a video run takes about twice its simulated time, so say how far it is.
+        tick_time = LOG_EVERY * planner.dt
+        progress = Progress(int(plan.trajectory.duration / tick_time), "tick", f"run with video ({1e3 * tick_time:.0f} ms ticks)")
+
+        def on_tick(data, tick: int) -> None:
+            recorder.on_tick(data, tick)
+            progress.update()
     try:
-        on_tick = recorder.on_tick if recorder is not None else None
         result = run(plan, config, pending, metadata={"config": json.dumps(parameters)}, on_tick=on_tick, live=live)
     except interrupts.Interrupted as exc:
         if exc.result is not None:
@@ -298,6 +306,8 @@ def _simulate(args, pending, plot_dir) -> int:
         _report(result.metrics, args)
         return EXIT_DIVERGED
     finally:
+        if progress is not None:
+            progress.close()
         if recorder is not None:
             recorder.close()
     _write_plots(result, plot_dir, stem, args.scenario)

@@ -31,9 +31,11 @@ def plots(args: argparse.Namespace) -> int:
 def bench(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise InvalidArgumentError(f"--workers must be >= 1, got {args.workers}")
-    from bravo_sim.tasks.bench import bench, format_bench
+    from bravo_sim.tasks.bench import STAGES, bench, format_bench
+    from bravo_sim.tasks.progress import Progress
 
-    figures = bench(args.workers, args.arm)
+    with Progress(STAGES, "stage", "bench (each case study, then the sweeps)", interval=0.0) as progress:
+        figures = bench(args.workers, args.arm, progress.update)
     print(format_bench(figures))
     if args.json:
         print(json.dumps(figures, allow_nan=False))
@@ -46,7 +48,10 @@ def reach(args: argparse.Namespace) -> int:
     directory = check_output_directory(args.plots, "plots") if args.plots else None
     from bravo_sim.tasks import reach
 
-    result = reach.reach_map(arm=args.arm)
+    from bravo_sim.tasks.progress import Progress
+
+    with Progress(reach.work_count(), "item", "reach map (floor cells, then wall patches)") as progress:
+        result = reach.reach_map(arm=args.arm, progress=progress.update)
     summary = reach.summary_with_plots(result, directory)
     print(reach.format_summary(summary))
     if args.json:

@@ -215,8 +215,12 @@ def _geometry(task) -> list[float] | None:
 
 
 def run_episodes(task: str, policy: str, episodes: int = 10, seed: int = 0, task_kwargs: dict | None = None,
-                 on_step: Callable[[object, object], None] | None = None) -> dict:
+                 on_step: Callable[[object, object], None] | None = None,
+                 on_episode: Callable[[int, float, bool, int], None] | None = None) -> dict:
     """Run ``episodes`` episodes of ``policy`` on ``task``, episode i seeded ``seed + i``.
+
+    ``on_step(env, time_step)`` is called at every step, ``on_episode(i, return, success,
+    steps)`` as each episode ends (progress for the caller).
 
     Returns:
         JSON-ready: task, policy, episodes, seed, success_rate, mean_return, returns (each
@@ -257,6 +261,8 @@ def run_episodes(task: str, policy: str, episodes: int = 10, seed: int = 0, task
         successes.append(success)
         steps.append(n)
         geometry.append(_geometry(env.task))
+        if on_episode is not None:
+            on_episode(i, returns[-1], success, n)
     return {
         "task": task,
         "policy": policy,

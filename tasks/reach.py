@@ -13,8 +13,10 @@ every branch left a range along the task) over out of reach (no IK solution at a
 
 from __future__ import annotations
 
+import functools
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,9 +87,15 @@ def _cause_rank(exc: BranchSearchError) -> int:
     return CAUSES.index(exc.cause)
 
 
+@functools.lru_cache(maxsize=None)
+def _planner(arm: str) -> Planner:
+    """One planner per arm and process, shared by the chunks a worker judges."""
+    return Planner(arm=arm)
+
+
 def _judge_cells(cells: list[tuple[float, float]], arm: str = "bravo7_2020") -> list[tuple[float, int, list[bool]]]:
     """(best margin [rad] or NaN, cause index or -1, ok per yaw) of floor cells (x, y) [m]."""
-    planner = Planner(arm=arm)
+    planner = _planner(arm)
     out = []
     for x, y in cells:
         best, worst, ok = math.nan, 0, []
@@ -104,38 +112,60 @@ def _judge_cells(cells: list[tuple[float, float]], arm: str = "bravo7_2020") -> 
     return out
 
 
-def floor_map(workers: int | None = None, arm: str = "bravo7_2020") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def floor_cells() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(x, y, the free-floor mask, the candidate cells' grid indices) of the floor grid: the
+    cells within MAX_REACH of the base axis on free floor, the ones a search judges."""
+    x = np.arange(FLOOR_BOX[0][0], FLOOR_BOX[0][1] + 1e-9, FLOOR_SPACING)
+    y = np.arange(FLOOR_BOX[1][0], FLOOR_BOX[1][1] + 1e-9, FLOOR_SPACING)
+    gx, gy = np.meshgrid(x, y)
+    floor = on_floor(gx, gy)
+    return x, y, floor, np.argwhere((np.hypot(gx, gy) <= MAX_REACH) & floor)  # vectorised pre-filter
+
+
+CHUNKS_PER_WORKER = 8
+"""Floor cells go to the workers in this many interleaved chunks each, so that progress is
+seen as chunks finish (interleaved: every chunk mixes near and far cells, alike in cost)."""
+
+
+def floor_map(workers: int | None = None, arm: str = "bravo7_2020",
+              progress: Callable[[int], None] | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(x, y, margin, cause, yaw_ok) of the floor grid (see :class:`ReachMap`), the cells
-    shared among ``workers`` processes (default: the usable cores)."""
+    shared among ``workers`` processes (default: the usable cores); ``progress(n)`` is told
+    of every n cells judged."""
     import os
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
 
-    x = np.arange(FLOOR_BOX[0][0], FLOOR_BOX[0][1] + 1e-9, FLOOR_SPACING)
-    y = np.arange(FLOOR_BOX[1][0], FLOOR_BOX[1][1] + 1e-9, FLOOR_SPACING)
-    gx, gy = np.meshgrid(x, y)
-    margin = np.full(gx.shape, np.nan)
-    cause = np.zeros(gx.shape, int)  # out of reach unless found otherwise
-    yaw_ok = np.zeros((len(FLOOR_YAWS), *gx.shape), bool)
-    floor = on_floor(gx, gy)
+    x, y, floor, candidates = floor_cells()
+    margin = np.full(floor.shape, np.nan)
+    cause = np.zeros(floor.shape, int)  # out of reach unless found otherwise
+    yaw_ok = np.zeros((len(FLOOR_YAWS), *floor.shape), bool)
     cause[~floor] = -2  # no floor there (beyond the wall, under the vehicle)
-    candidates = np.argwhere((np.hypot(gx, gy) <= MAX_REACH) & floor)  # vectorised pre-filter
-    cells = [(float(gx[i, j]), float(gy[i, j])) for i, j in candidates]
+    cells = [(float(x[j]), float(y[i])) for i, j in candidates]
     workers = workers or len(os.sched_getaffinity(0))
-    chunks = [cells[k::workers] for k in range(workers)]
+    n_chunks = max(1, min(len(cells), workers * CHUNKS_PER_WORKER))
+    chunks = [cells[k::n_chunks] for k in range(n_chunks)]
     if workers == 1:
-        results = [_judge_cells(cells, arm)]
+        results = map(_judge_cells, chunks, [arm] * n_chunks)
+        pool = None
     else:
-        with ProcessPoolExecutor(workers, mp_context=get_context("fork")) as pool:
-            results = list(pool.map(_judge_cells, chunks, [arm] * len(chunks)))
-    for k, chunk_result in enumerate(results):
-        for (i, j), (best, why, ok) in zip(candidates[k::workers], chunk_result):
-            margin[i, j], cause[i, j], yaw_ok[:, i, j] = best, why, ok
+        pool = ProcessPoolExecutor(workers, mp_context=get_context("fork"))
+        results = pool.map(_judge_cells, chunks, [arm] * n_chunks)
+    try:
+        for k, chunk_result in enumerate(results):
+            for (i, j), (best, why, ok) in zip(candidates[k::n_chunks], chunk_result):
+                margin[i, j], cause[i, j], yaw_ok[:, i, j] = best, why, ok
+            if progress is not None:
+                progress(len(chunk_result))
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     return x, y, margin, cause, yaw_ok
 
 
-def wall_patches(planner: Planner) -> list[dict]:
-    """The largest circle per patch of the PATCH_ANGLES x PATCH_HEIGHTS grid."""
+def wall_patches(planner: Planner, progress: Callable[[int], None] | None = None) -> list[dict]:
+    """The largest circle per patch of the PATCH_ANGLES x PATCH_HEIGHTS grid; ``progress(1)``
+    is told of each patch judged."""
     out = []
     for angle in PATCH_ANGLES:
         for height in PATCH_HEIGHTS:
@@ -146,14 +176,22 @@ def wall_patches(planner: Planner) -> list[dict]:
             except BranchSearchError as exc:
                 entry["cause"] = exc.cause
             out.append(entry)
+            if progress is not None:
+                progress(1)
     return out
 
 
-def reach_map(workers: int | None = None, arm: str = "bravo7_2020") -> ReachMap:
-    """The floor map and the wall patches of ``arm`` (see the README for the time it takes)."""
+def work_count() -> int:
+    """Units of work of a reach map: the floor cells judged plus the wall patches."""
+    return len(floor_cells()[3]) + len(PATCH_ANGLES) * len(PATCH_HEIGHTS)
+
+
+def reach_map(workers: int | None = None, arm: str = "bravo7_2020", progress: Callable[[int], None] | None = None) -> ReachMap:
+    """The floor map and the wall patches of ``arm`` (see the README for the time it takes);
+    ``progress(n)`` is told of every n of :func:`work_count` units done."""
     started = time.perf_counter()
-    x, y, margin, cause, yaw_ok = floor_map(workers, arm)
-    patches = wall_patches(Planner(arm=arm))
+    x, y, margin, cause, yaw_ok = floor_map(workers, arm, progress)
+    patches = wall_patches(Planner(arm=arm), progress)
     return ReachMap(x, y, margin, cause, yaw_ok, patches, time.perf_counter() - started)
 
 

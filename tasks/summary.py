@@ -70,7 +70,7 @@ def format_summary(metrics: dict) -> str:
     if wall is not None:
         timing += f" in {wall:.2f} s"
     if rtf is not None:
-        timing += f" (loop {rtf:.0f}x real time)"
+        timing += f" (loop {rtf:.0f}x real time)" if rtf >= 10 else f" (loop {rtf:.2g}x real time)"
     if metrics.get("planning_time_s") is not None:
         timing += f"; planning and its checks {1e3 * metrics['planning_time_s']:.0f} ms"
     lines.append(timing)

@@ -80,19 +80,26 @@ def main(args: argparse.Namespace) -> int:
         kwargs["arm"] = args.arm
         if args.fixed_geometry:
             kwargs["random_geometry"] = False
-        report = expert.run_episodes(args.task, args.policy, args.episodes, args.seed, kwargs, on_step)
+        report = expert.run_episodes(args.task, args.policy, args.episodes, args.seed, kwargs, on_step, _say_episode(args.seed))
     finally:
         if writer is not None:
             writer.close()
     if writer is not None:
         report["video"] = str(writer.path)
-    for i, (ret, ok, steps) in enumerate(zip(report["returns"], report["successes"], report["steps"])):
-        print(f"episode {i} (seed {args.seed + i}): return {ret:8.1f}  {'success' if ok else 'no success'}  {steps} steps")
     print(f"{args.task} / {args.policy}: success rate {report['success_rate']:.0%}, mean return {report['mean_return']:.1f} "
           f"over {args.episodes} episodes; {report['steps_per_second']:.0f} env steps/s")
     if args.json:
         print(json.dumps(report, allow_nan=False))
     return 0
+
+
+def _say_episode(seed: int):
+    """Each episode's line as it ends: the progress of a many-episode command."""
+
+    def say(i: int, ret: float, ok: bool, steps: int) -> None:
+        print(f"episode {i} (seed {seed + i}): return {ret:8.1f}  {'success' if ok else 'no success'}  {steps} steps", flush=True)
+
+    return say
 
 
 def _video_steps(writer, camera):

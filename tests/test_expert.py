@@ -148,13 +148,18 @@ def test_run_video_renders_the_runners_ticks(tmp_path):
     assert "current 0.30 m/s" in video.caption(0.0, np.array([0, 0.3, 0]), "descend", 1e-3)
 
 
-def test_bravo_sim_run_video_goes_through_the_runners_on_tick(tmp_path, monkeypatch):
-    from bravo_sim.tasks import cli
+def test_bravo_sim_run_video_goes_through_the_runners_on_tick(tmp_path, monkeypatch, capsys):
+    from bravo_sim.tasks import cli, progress
 
     monkeypatch.setattr(video, "FPS", 2)  # two frames a simulated second keep the test short
+    monkeypatch.setattr(progress, "PLAIN_INTERVAL", 0.0)
     path = tmp_path / "run.mp4"
     code = cli.main(["run", "thesis_pickup", "--controller", "robust", "--no-log", "--video", str(path), "--camera", "side"])
     assert code == 0
+    captured = capsys.readouterr()
+    told = [line for line in captured.err.splitlines() if line.startswith("bravo-sim: run with video")]
+    assert len(told) > 10 and "(100%)" in told[-1]  # it says how far it is, all the way
+    assert "loop 0x real time" not in captured.out
     frames = video.read_frames(path)
     assert 10 <= len(frames) <= 2 * 30 and all(f.std() > 20 for f in frames)
     assert not np.array_equal(frames[0], frames[len(frames) // 2])  # the arm moved
