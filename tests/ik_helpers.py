@@ -34,7 +34,7 @@ def solve_tcp(position, rotation=None, tool_axis=None, seeds=40, rng=None, start
             guess = np.clip(start, LOWER, UPPER)
         else:
             guess = LOWER + (UPPER - LOWER) * (0.05 + 0.9 * rng.random(6))
-        result = least_squares(residual, guess, bounds=(LOWER, UPPER))
+        result = least_squares(residual, guess, bounds=(LOWER, UPPER), ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=60)
         cost = np.linalg.norm(result.fun)
         if cost < best:
             best_q, best = result.x, cost
