@@ -19,6 +19,13 @@ topic                      schema                        content
 ``/metrics``               JSON                          the run's summary, once at the end
 =========================  ===========================  ==========================================
 
+Messages are written in log-time order, all topics interleaved, so that a reader streaming the
+file meets each message when it falls due (``mcap doctor --strict-message-order`` holds). At
+one log time the order is: the messages sent once (``/scene``, ``/tf_static``, at the first
+tick), the tick's messages in the table's order (``/tf`` to ``/current``), then the events of
+that time in the order the run recorded them; ``/metrics`` comes last, at the latest time of
+the log. An event before the first tick precedes everything.
+
 The file is written to a temporary file of its own next to its destination and linked into
 place only when finished (never over another file), so a log is either complete and
 readable or absent; :func:`write_log` is called in a ``finally`` so that a run that fails
@@ -29,6 +36,7 @@ written. Writing goes through foxglove-sdk's MCAP writer (Rust) and the batch en
 
 from __future__ import annotations
 
+import bisect
 import json
 import os
 from collections.abc import Callable
@@ -53,6 +61,20 @@ from bravo_sim.foxglove_messages import (  # noqa: F401 (the topics, frames and 
 from bravo_sim.outputs import PendingFile
 from bravo_sim.recording import Recording
 from bravo_sim.wire_templates import json_bytes
+
+
+def event_order(events: list[tuple[float, str]]) -> list[tuple[int, str]]:
+    """A recording's events as (log time [ns], text) in the order a log writes them: by time,
+    events of the same time in the order they were recorded (a stable sort)."""
+    return sorted(((time_ns(t), text) for t, text in events), key=lambda e: e[0])
+
+
+def _log_ticks(logs: list, payloads: list[list[bytes]], nanos: list[int], first: int, stop: int) -> None:
+    """Ticks ``first`` to ``stop``, each tick's topics in :meth:`TickEncoder.ticks` order."""
+    for k in range(first, stop):
+        t = nanos[k]
+        for log, payload in zip(logs, payloads):
+            log(payload[k], t)
 
 
 def _write_stream(
@@ -84,17 +106,27 @@ def _write_stream(
         channels = open_channels(context)
         if metadata:
             writer.write_metadata("run", {k: str(v) for k, v in metadata.items()})
-        for topic, payload in encoder.once(start):
-            channels[topic].log(payload, log_time=time_ns(start))
         nanos, per_topic = encoder.ticks(rec)
         logs = [channels[topic].base.log for topic, _ in per_topic]  # the Rust call, skipping a type dispatch
         payloads = [p for _, p in per_topic]
-        for k, t in enumerate(nanos):
-            for log, payload in zip(logs, payloads):
-                log(payload[k], t)
-        for t, text in rec.events:
-            channels["/events"].log(TickEncoder.event(text), log_time=time_ns(t))
-        channels["/metrics"].log(metrics_payload, log_time=time_ns(end))
+        events = event_order(rec.events)
+        start_ns = time_ns(start)
+        log_event = channels["/events"].base.log
+        early = bisect.bisect_left(events, start_ns, key=lambda e: e[0])  # before the first tick: before the scene too
+        for t, text in events[:early]:
+            log_event(TickEncoder.event(text), t)
+        for topic, payload in encoder.once(start):
+            channels[topic].log(payload, log_time=start_ns)
+        first = 0
+        for t, text in events[early:]:
+            # The ticks up to the event's time go first: at equal times, ticks before events.
+            stop = bisect.bisect_right(nanos, t, lo=first)
+            _log_ticks(logs, payloads, nanos, first, stop)
+            log_event(TickEncoder.event(text), t)
+            first = stop
+        _log_ticks(logs, payloads, nanos, first, len(nanos))
+        last = max(time_ns(end), events[-1][0]) if events else time_ns(end)
+        channels["/metrics"].log(metrics_payload, log_time=last)
     finally:
         writer.close()
         for channel in channels.values():

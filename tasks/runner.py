@@ -271,6 +271,9 @@ def run(
     sim_time = k * dt
     bad = [name for w, name in bad_state if w.number]
     last_tick = float(recording.time[recording.count - 1]) if recording.count else 0.0
+    # A run stopped early never reached the plan's later phase changes and jaw commands: the
+    # log holds only what happened (half a step's slack for the float sums of the plan's times).
+    recording.events[:] = [event for event in recording.events if event[0] <= sim_time + 0.5 * dt]
     if bad or not finite(total(commanded)):
         quantity, cause = (bad[0] if bad else "commanded torque"), _likely_cause(config, holding)
         divergence = DivergenceError(

@@ -1,6 +1,7 @@
 """Batch-encoded log messages against protobuf-object references; frames; deterministic files."""
 
 import collections
+import dataclasses
 import json
 
 import mujoco
@@ -16,6 +17,7 @@ from bravo_sim.foxglove_messages import TickEncoder
 from bravo_sim.mcap_log import TOPICS, read_log, write_log
 from bravo_sim.recording import Recorder
 from bravo_sim.wire_templates import JsonTemplate
+from tests.mcap_file_order import assert_in_log_time_order, events
 from tests.references import random_configuration
 
 # Times whose timestamps take every varint length: 0, whole seconds (nanos omitted), small and
@@ -169,3 +171,20 @@ def test_logged_frames_compose_to_mujocos_body_poses(recording, tmp_path):
         rot, pos = in_world(model.body(body).name)
         assert np.allclose(pos, data.xpos[body], atol=1e-12), model.body(body).name
         assert np.allclose(rot, data.xmat[body].reshape(3, 3), atol=1e-12), model.body(body).name
+
+
+def test_messages_are_written_in_log_time_order_events_interleaved(recording, tmp_path):
+    """Events recorded out of order, between ticks, on a tick's time (two of them) and after
+    the last tick: file order is log-time order; at one time the tick's messages, then its
+    events as recorded; /metrics last, at the latest time."""
+    model, rec = recording
+    rec = dataclasses.replace(rec, events=[(17.34, "b"), (0.5, "a"), (0.0, "start"), (17.34, "c"), (250.0, "after")])
+    path = write_log(tmp_path / "ordered.mcap", model, rec, {"ok": True})
+    messages = assert_in_log_time_order(path)
+    assert events(messages) == [(0, "start"), (500_000_000, "a"), (17_340_000_000, "b"), (17_340_000_000, "c"), (250_000_000_000, "after")]
+    assert [topic for topic, _, _ in messages[:2]] == ["/scene", "/tf_static"]
+    at_tick = [topic for topic, t, _ in messages if t == 17_340_000_000]
+    assert at_tick == ["/tf", "/tool/actual", "/tool/desired", "/joints/actual", "/joints/desired", "/tracking_error", "/hydro",
+                       "/current", "/events", "/events"]
+    assert messages[-1][:2] == ("/metrics", 250_000_000_000)
+    assert write_log(tmp_path / "again.mcap", model, rec, {"ok": True}).read_bytes() == path.read_bytes()

@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 import bravo_sim.tasks.runner
+from bravo_sim.errors import DivergenceError
 from bravo_sim.mcap_log import TOPICS, read_log
 from bravo_sim.tasks.plots import Series, make_plots
 from bravo_sim.tasks.runner import RunConfig, run
 from bravo_sim.tasks.scenarios import Planner
+from tests.mcap_file_order import assert_in_log_time_order, events
 
 
 @pytest.fixture(scope="module")
@@ -51,6 +53,15 @@ def test_log_has_every_topic_stamped_with_simulation_time(pickup, tmp_path):
     assert messages["/current"][0][1]["speed"] == pytest.approx(0.3)
 
 
+def test_a_run_log_is_written_in_log_time_order(pickup, tmp_path):
+    result = run(pickup, RunConfig(), tmp_path / "run.mcap")
+    messages = assert_in_log_time_order(result.log_path)
+    logged = events(messages)
+    texts = [text for _, text in logged]
+    assert texts[0].startswith("jaws open") and texts[2].startswith("jaws close"), texts
+    assert [text for text in texts if text.startswith("phase")] == [f"phase {p.name}" for p in pickup.phases]
+
+
 def test_log_is_finalized_after_ctrl_c(pickup, tmp_path, monkeypatch):
     real_step = mujoco.mj_step
     calls = {"n": 0}
@@ -71,6 +82,12 @@ def test_log_is_finalized_after_ctrl_c(pickup, tmp_path, monkeypatch):
     assert metrics["interrupted"] is True and metrics["success"] is False
     assert 190 <= len(messages["/tf"]) <= 210  # 2000 steps at 50 Hz ticks
     assert not list(tmp_path.glob("*.partial"))
+    # In order, and without the phase changes the run never reached (descend starts after 4 s).
+    in_file = assert_in_log_time_order(path)
+    last_tick = max(t for topic, t, _ in in_file if topic == "/tf")
+    logged = events(in_file)
+    assert logged[-1][1].startswith("interrupted by SIGINT") and all(t <= last_tick for t, _ in logged), logged
+    assert not any(text.startswith("phase") for _, text in logged) and pickup.phases[0].start > 4.0
 
 
 def test_log_is_finalized_after_an_error(pickup, tmp_path, monkeypatch):
@@ -119,6 +136,16 @@ def test_logged_metrics_hold_no_wall_clock_and_no_nulls_for_what_is_known(pickup
         assert key not in logged  # machine-dependent: in the CLI's JSON only
     assert logged["status"] == "ok" and logged["seed"] == 0
     assert result.metrics["wall_time_s"] > 0 and result.metrics["log"] == str(result.log_path)
+
+
+def test_a_diverged_run_log_is_in_log_time_order_and_ends_where_the_run_stopped(tmp_path):
+    with pytest.raises(DivergenceError):
+        run(Planner().plan("tank_cleaning"), RunConfig(current=(0.0, 150.0, 0.0)), tmp_path / "diverged.mcap")
+    in_file = assert_in_log_time_order(tmp_path / "diverged.mcap")
+    last_tick = max(t for topic, t, _ in in_file if topic == "/tf")
+    logged = events(in_file)
+    assert logged[-1][1].startswith("diverged") and all(t <= last_tick for t, _ in logged[:-1]), logged
+    assert in_file[-1][1] <= last_tick + 20_000_000  # /metrics: no later than the tick the divergence was found at
 
 
 @pytest.fixture(scope="module")
