@@ -165,6 +165,9 @@ def build_parser() -> argparse.ArgumentParser:
     plots.add_argument("--plots", type=_path, default="logs", metavar="DIR", help="where the PNGs go (default logs)")
     plots.add_argument("--scenario", default=None, choices=SCENARIOS,
                        help="scenario whose task plane to draw (default: the one recorded in the log)")
+
+    layout = sub.add_parser("layout", help="write the Foxglove layout (3D view and the key plots) for logs and the live view")
+    layout.add_argument("path", metavar="PATH", type=_path, help="where to write it (a .json file; must not exist)")
     return parser
 
 
@@ -267,9 +270,7 @@ def _simulate(args, pending, plot_dir) -> int:
     if args.live:
         from bravo_sim.tasks.runner import LiveOptions
 
-        live = LiveOptions(args.port, args.speed, announce=lambda url: print(
-            f"bravo-sim: live view at {url} (Foxglove: open connection, Foxglove WebSocket; "
-            "layout tasks/foxglove/bravo_sim_layout.json)", file=sys.stderr, flush=True))
+        live = LiveOptions(args.port, args.speed, announce=lambda url: print(live_hint(url), file=sys.stderr, flush=True))
     planner = Planner(water=not args.no_water, arm=args.arm)
     from bravo_sim.tasks.placement import run_geometry
 
@@ -304,6 +305,13 @@ def _simulate(args, pending, plot_dir) -> int:
     return EXIT_OK if result.metrics["success"] else EXIT_FAILED
 
 
+def live_hint(url: str) -> str:
+    """What ``run --live`` says once the view listens: where to connect, how to get the layout
+    (a command, since a wheel user has no source tree to find the file in)."""
+    return (f"bravo-sim: live view at {url} (Foxglove: Open connection -> Foxglove WebSocket; for the layout, "
+            "`bravo-sim layout bravo_sim_layout.json` writes it: import it with Layouts -> Import from file)")
+
+
 def _write_plots(result, plot_dir, stem: str, scenario: str) -> None:
     if plot_dir is None or result.recording.count < 2:
         return
@@ -335,6 +343,8 @@ def main(argv: list[str] | None = None) -> int:
             return _run(args)
         if args.command == "plots":
             return commands.plots(args)
+        if args.command == "layout":
+            return commands.layout(args)
         if args.command == "bench":
             return commands.bench(args)
         if args.command == "reach":

@@ -1,4 +1,4 @@
-"""The smaller ``bravo-sim`` subcommands: ``plots``, ``bench``, ``reach`` and ``water``.
+"""The smaller ``bravo-sim`` subcommands: ``plots``, ``layout``, ``bench``, ``reach`` and ``water``.
 Each imports what it needs when it runs, so that ``--help`` stays light."""
 
 from __future__ import annotations
@@ -25,6 +25,32 @@ def plots(args: argparse.Namespace) -> int:
     scenario = args.scenario or log_scenario(path)
     for written in make_plots(Series.from_log(path), scenario, directory, prefix=path.stem):
         print(written)
+    return EXIT_OK
+
+
+LAYOUT_RESOURCE = ("bravo_sim.tasks", "foxglove/bravo_sim_layout.json")
+"""(package, path) of the Foxglove layout shipped with bravo-sim (package data: in the wheel too)."""
+
+
+def layout_bytes() -> bytes:
+    """The Foxglove layout (3D view and the key plots of a log's topics), as shipped."""
+    from importlib import resources
+
+    package, name = LAYOUT_RESOURCE
+    return resources.files(package).joinpath(name).read_bytes()
+
+
+def layout(args: argparse.Namespace) -> int:
+    """Write the Foxglove layout to ``args.path``, never over an existing file."""
+    from bravo_sim.outputs import PendingFile
+
+    pending = PendingFile(args.path, "layout")
+    try:
+        with pending.open() as stream:
+            stream.write(layout_bytes())
+        print(pending.publish())
+    finally:
+        pending.discard()
     return EXIT_OK
 
 

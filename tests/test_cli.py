@@ -112,7 +112,8 @@ sys.exit(code)
 @pytest.mark.parametrize(
     "argv, code",
     [(["--help"], 0), (["run", "--help"], 0), (["run", "swim"], 2), (["run", "fish_pickup", "--drag-factor", "2"], 2),
-     (["run", "fish_pickup", "--log", "x.mcap", "--no-log"], 2), (["plots", "--help"], 0)],
+     (["run", "fish_pickup", "--log", "x.mcap", "--no-log"], 2), (["plots", "--help"], 0),
+     (["layout", "--help"], 0)],
 )
 def test_help_and_bad_input_answer_without_importing_the_heavy_stack(argv, code):
     # Importing mujoco, numpy, toppra (and with it matplotlib), mink and scipy took 2-6 s.
@@ -153,3 +154,24 @@ def test_time_in_saturation_never_exceeds_the_simulated_time(capsys):
     report = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert code in (0, 1) and report["status"] in ("ok", "failed")
     assert 0 < report["time_in_saturation_s"] <= report["sim_time_s"]
+
+
+def test_layout_writes_the_packaged_layout_and_never_overwrites(tmp_path, capsys):
+    import pathlib
+
+    shipped = (pathlib.Path(__file__).parent.parent / "tasks" / "foxglove" / "bravo_sim_layout.json").read_bytes()
+    target = tmp_path / "sub" / "layout.json"
+    assert cli.main(["layout", str(target)]) == 0
+    assert target.read_bytes() == shipped and capsys.readouterr().out.strip() == str(target)
+    existing = tmp_path / "mine.json"
+    existing.write_text("my own layout")
+    result = subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", "layout", str(existing)], capture_output=True, text=True)
+    assert result.returncode == 2 and existing.read_text() == "my own layout"
+    assert len(result.stderr.strip().splitlines()) == 1 and str(existing) in result.stderr and "Traceback" not in result.stderr
+    assert sorted(p.name for p in tmp_path.rglob("*")) == ["layout.json", "mine.json", "sub"]  # no temporary left behind
+
+
+def test_the_live_hint_points_at_the_layout_command_not_a_source_file():
+    hint = cli.live_hint("ws://127.0.0.1:8765")
+    assert "ws://127.0.0.1:8765" in hint and "bravo-sim layout " in hint and "tasks/foxglove" not in hint
+    assert "layout" in cli.build_parser()._subparsers._group_actions[0].choices
