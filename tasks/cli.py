@@ -317,7 +317,7 @@ def _write_plots(result, plot_dir, stem: str, scenario: str) -> None:
         return
     from bravo_sim.tasks.plots import Series, make_plots
 
-    written = make_plots(Series.from_recording(result.recording), scenario, plot_dir, prefix=stem)
+    written = make_plots(Series.from_recording(result.recording, result.metrics), scenario, plot_dir, prefix=stem)
     result.metrics["plots"] = [str(p) for p in written]
 
 

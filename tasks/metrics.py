@@ -46,6 +46,12 @@ def json_safe(value):
     return value
 
 
+def torque_ratio(torque: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """Joint torques [N m] (n, 6) over their motors' limits [N m] (6,), signed: beyond +-1
+    the motor saturates (``max_torque_ratio`` is the largest magnitude of the commanded one)."""
+    return np.asarray(torque, dtype=float) / np.asarray(limits, dtype=float)
+
+
 def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, fish_start, limits, sim_time: float) -> dict:
     """Metrics of a finished (or stopped) run; ``success`` judges the scenario's criteria.
 
@@ -66,8 +72,8 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
     if n:
         tcp_err = np.linalg.norm(rec.tcp_pos - rec.tcp_ref_pos, axis=1)
         joint_err = np.abs(rec.q_ref - rec.q)
-        torque_ratio = np.abs(rec.tau_cmd) / limits
-        saturated = np.any(torque_ratio >= 1.0, axis=1)
+        ratio = np.abs(torque_ratio(rec.tau_cmd, limits))
+        saturated = np.any(ratio >= 1.0, axis=1)
         # Each tick stands for the steps until the next one (the last until the end).
         covered = np.diff(np.append(rec.time, max(sim_time, float(rec.time[-1]))))
         excess = float(np.max(np.maximum(rec.q - upper, lower - rec.q).clip(min=0))) if config.joint_limits else 0.0
@@ -78,7 +84,7 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
             final_tcp_error_mm=1e3 * float(tcp_err[-1]),
             rms_joint_error_rad=float(np.sqrt(np.mean(joint_err**2))),
             max_joint_error_rad=float(joint_err.max()),
-            max_torque_ratio=float(torque_ratio.max()),
+            max_torque_ratio=float(ratio.max()),
             time_in_saturation_s=float(covered[saturated].sum()),
         )
     else:
@@ -89,6 +95,7 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
     result.update(
         sim_time_s=sim_time,
         planned_limit_ratio=plan.limit_check.worst if plan.limit_check else None,
+        torque_limits_nm=[float(v) for v in limits],
         joint_limit_excess_rad=excess,
         deepest_unintended_contact_mm=1e3 * contact,
     )

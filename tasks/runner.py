@@ -37,6 +37,7 @@ from bravo_sim.controllers.models import controller_model
 from bravo_sim.controllers.robust import DisturbanceObserverController
 from bravo_sim.tasks.metrics import WALL_CLOCK_KEYS, compute_metrics, json_safe
 from bravo_sim.tasks.run_config import LiveOptions, RunConfig  # noqa: F401 (re-exported: the runner's API)
+from bravo_sim.tasks.run_events import plan_events
 from bravo_sim.tasks.scenarios import Plan
 
 if TYPE_CHECKING:
@@ -189,10 +190,7 @@ def run(
     fish = plant.body(FISH_BODY).id
     recorder = Recorder(plant, index, ticks + 2, intended_contact_bodies=(fish,))
     recording = recorder.recording
-    for t, opening in plan.jaw_commands:
-        recording.events.append((t, f"jaws {'open' if opening > 0 else 'close'} ({opening:.2f} rad)"))
-    for phase in plan.phases:
-        recording.events.append((phase.start, f"phase {phase.name}"))
+    recording.events.extend(plan_events(plan))
     fish_start = data.xpos[fish].copy()
     view = _start_live(live, plant, index, fish) if live is not None else None
     if view is not None:

@@ -56,7 +56,10 @@ def test_run_prints_a_summary_and_json_with_the_required_keys(capsys, tmp_path):
     assert report["log"] == str(log) and log.is_file()
     assert report["current_m_s"] == pytest.approx([0.4 / 2**0.5, 0.4 / 2**0.5, 0.0])
     assert any(line.startswith("tank_cleaning: SUCCESS") for line in out)
-    assert len(list((tmp_path / "plots").glob("*.png"))) == 3
+    plotted = sorted(p.name for p in (tmp_path / "plots").glob("*.png"))
+    assert plotted == [f"cleaning_{name}.png" for name in ("error", "joints", "tool_path", "torque", "water")]
+    assert cli.main(["plots", str(log), "--plots", str(tmp_path / "from_log")]) == 0  # the same plots from the log
+    assert sorted(p.name for p in (tmp_path / "from_log").glob("*.png")) == plotted
 
 
 def test_run_without_water_and_without_a_log(capsys):

@@ -1,6 +1,7 @@
 """MCAP logs: every topic, simulation-time stamps, readable after an error or Ctrl-C; plots."""
 
 import collections
+import dataclasses
 
 import mujoco
 import numpy as np
@@ -9,7 +10,8 @@ import pytest
 import bravo_sim.tasks.runner
 from bravo_sim.errors import DivergenceError
 from bravo_sim.mcap_log import TOPICS, read_log
-from bravo_sim.tasks.plots import Series, make_plots
+from bravo_sim.tasks.plots import Series, error_tolerances, make_plots
+from bravo_sim.tasks.run_events import PhaseSpan, phase_spans, plan_events
 from bravo_sim.tasks.runner import RunConfig, run
 from bravo_sim.tasks.scenarios import Planner
 from tests.mcap_file_order import assert_in_log_time_order, events
@@ -59,7 +61,7 @@ def test_a_run_log_is_written_in_log_time_order(pickup, tmp_path):
     logged = events(messages)
     texts = [text for _, text in logged]
     assert texts[0].startswith("jaws open") and texts[2].startswith("jaws close"), texts
-    assert [text for text in texts if text.startswith("phase")] == [f"phase {p.name}" for p in pickup.phases]
+    assert [text for text in texts if text.startswith("phase")] == [f"phase {p.name}" for p in pickup.phases] + ["phase hold ends"]
 
 
 def test_log_is_finalized_after_ctrl_c(pickup, tmp_path, monkeypatch):
@@ -105,15 +107,63 @@ def test_log_is_finalized_after_an_error(pickup, tmp_path, monkeypatch):
 
 def test_plots_from_a_run_and_from_its_log(pickup, tmp_path):
     result = run(pickup, RunConfig(), tmp_path / "run.mcap")
-    from_run = Series.from_recording(result.recording)
+    from_run = Series.from_recording(result.recording, result.metrics)
     from_log = Series.from_log(result.log_path)
-    assert np.allclose(from_run.q, from_log.q) and np.allclose(from_run.tcp, from_log.tcp)
-    assert np.allclose(from_run.tcp_error_mm, from_log.tcp_error_mm)
+    for name in ("time", "q", "q_ref", "tcp", "tcp_ref", "tcp_error_mm", "tau_cmd", "tau_applied", "drag", "buoyancy", "added_mass",
+                 "torque_limits"):
+        assert np.allclose(getattr(from_run, name), getattr(from_log, name), rtol=0, atol=1e-9), name
+    for name in ("phases", "tolerances"):
+        run_items, log_items = getattr(from_run, name), getattr(from_log, name)
+        assert [(x.name if name == "phases" else x.phase) for x in run_items] == [(x.name if name == "phases" else x.phase) for x in log_items]
+        assert np.allclose([(x.start, x.end) for x in run_items], [(x.start, x.end) for x in log_items], atol=1e-9)
     written = make_plots(from_log, "fish_pickup", tmp_path / "plots")
-    assert [p.name for p in written] == ["fish_pickup_joints.png", "fish_pickup_tool_path.png", "fish_pickup_error.png"]
+    assert [p.name for p in written] == [f"fish_pickup_{name}.png" for name in ("joints", "tool_path", "error", "torque", "water")]
     for p in written:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 20_000
         assert p.stat().st_mode & 0o044 == 0o044  # readable by others, as any file the user makes
+
+
+def test_plot_data_from_a_log_are_the_plans_phases_tolerances_and_torque_ratios(pickup, tmp_path):
+    result = run(pickup, RunConfig(current=(0.0, 0.3, 0.0)), tmp_path / "run.mcap")
+    series = Series.from_log(result.log_path)
+    # Phases: the plan's, as the log's /events mark them.
+    assert [(s.name, s.start, s.end) for s in series.phases] == [
+        (p.name, pytest.approx(p.start, abs=1e-9), pytest.approx(p.end, abs=1e-9)) for p in pickup.phases]
+    # Tolerances: the plan's phase tolerances (where success is defined), over their phases.
+    judged = [p for p in pickup.phases if p.tolerance is not None]
+    assert [(t.phase, t.mm, t.start, t.end) for t in series.tolerances] == [
+        (p.name, pytest.approx(1e3 * p.tolerance), pytest.approx(p.start, abs=1e-9), pytest.approx(p.end, abs=1e-9)) for p in judged]
+    # Torque ratios: the logged torques over the motors' limits; the largest is the metric.
+    limits = result.model.actuator_ctrlrange[result.recording.arm_actuators, 1]
+    commanded, applied = series.torque_ratios
+    assert np.allclose(series.torque_limits, limits) and np.allclose(commanded * limits, result.recording.tau_cmd)
+    assert np.abs(commanded).max() == pytest.approx(result.metrics["max_torque_ratio"], rel=1e-12)
+    assert np.all(np.abs(applied) <= 1.0 + 1e-12) and np.allclose(applied * limits, result.recording.tau_applied)
+    # A log without the limits (written before they were recorded) still plots its torques.
+    written = make_plots(dataclasses.replace(series, torque_limits=None), "fish_pickup", tmp_path / "old", prefix="old")
+    assert (tmp_path / "old" / "old_torque.png") in written
+
+
+def test_phase_spans_and_tolerances_from_events():
+    events = [(0.0, "jaws open (0.50 rad)"), (7.0, "phase circle ends"), (2.0, "phase descend"), (3.0, "phase grasp"),
+              (5.0, "phase circle"), (9.0, "phase lift"), (12.0, "phase hold")]
+    spans = phase_spans(events, end=10.0)
+    assert spans == (PhaseSpan("descend", 2.0, 3.0), PhaseSpan("grasp", 3.0, 5.0), PhaseSpan("circle", 5.0, 7.0), PhaseSpan("lift", 9.0, 10.0))
+    metrics = {"phases": {"circle": {"max_path_error_mm": 1.0, "tolerance_mm": 5.0}, "missing": {"tolerance_mm": 3.0}}}
+    (tolerance,) = error_tolerances(metrics, spans, 0.0, 10.0)
+    assert (tolerance.phase, tolerance.mm, tolerance.start, tolerance.end) == ("circle", 5.0, 5.0, 7.0)
+    thesis = Planner().plan("thesis_cleaning").thesis_reference
+    (line,) = error_tolerances({"phases": {}, "thesis": thesis}, (), 0.0, 10.0)
+    assert (line.mm, line.start, line.end) == (thesis["thesis_max_error_mm"], 0.0, 10.0)
+
+
+def test_plan_events_mark_where_phases_end_without_another_starting():
+    plan = Planner().plan("tank_cleaning")
+    (circle,) = plan.phases
+    events = plan_events(plan)
+    assert (circle.start, "phase circle") in events and (circle.end, "phase circle ends") in events
+    assert circle.end < plan.trajectory.duration
+    assert phase_spans(events, plan.trajectory.duration) == (PhaseSpan("circle", circle.start, circle.end),)
 
 
 def test_foxglove_layout_shows_logged_topics():
@@ -189,4 +239,4 @@ def test_plots_take_the_scenario_from_the_log_not_its_name(cleaning_log, tmp_pat
     result = _cli("plots", str(renamed), "--plots", str(tmp_path / "plots"))
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in (tmp_path / "plots").glob("*.png")) == [
-        "fish_pickup-renamed_error.png", "fish_pickup-renamed_joints.png", "fish_pickup-renamed_tool_path.png"]
+        f"fish_pickup-renamed_{name}.png" for name in ("error", "joints", "tool_path", "torque", "water")]
