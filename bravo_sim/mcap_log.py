@@ -15,7 +15,7 @@ topic                      schema                        content
 ``/tracking_error``        JSON                          tcp error [mm], joint errors [rad]
 ``/hydro``                 JSON                          drag, buoyancy, added mass on q1..q6 [N m]
 ``/current``               JSON                          water velocity [m/s] and speed
-``/events``                JSON                          phase changes, jaw commands
+``/events``                JSON                          phase starts and ends, jaw commands, a stop
 ``/metrics``               JSON                          the run's summary, once at the end
 =========================  ===========================  ==========================================
 

@@ -112,10 +112,11 @@ def test_plots_from_a_run_and_from_its_log(pickup, tmp_path):
     for name in ("time", "q", "q_ref", "tcp", "tcp_ref", "tcp_error_mm", "tau_cmd", "tau_applied", "drag", "buoyancy", "added_mass",
                  "torque_limits"):
         assert np.allclose(getattr(from_run, name), getattr(from_log, name), rtol=0, atol=1e-9), name
-    for name in ("phases", "tolerances"):
-        run_items, log_items = getattr(from_run, name), getattr(from_log, name)
-        assert [(x.name if name == "phases" else x.phase) for x in run_items] == [(x.name if name == "phases" else x.phase) for x in log_items]
-        assert np.allclose([(x.start, x.end) for x in run_items], [(x.start, x.end) for x in log_items], atol=1e-9)
+    # Event times pass through nanoseconds in the log: equal to 1 ns.
+    assert [s.name for s in from_run.phases] == [s.name for s in from_log.phases]
+    assert np.allclose([(s.start, s.end) for s in from_run.phases], [(s.start, s.end) for s in from_log.phases], atol=1e-9)
+    assert [(t.phase, t.mm) for t in from_run.tolerances] == [(t.phase, t.mm) for t in from_log.tolerances]
+    assert np.allclose([(t.start, t.end) for t in from_run.tolerances], [(t.start, t.end) for t in from_log.tolerances], atol=1e-9)
     written = make_plots(from_log, "fish_pickup", tmp_path / "plots")
     assert [p.name for p in written] == [f"fish_pickup_{name}.png" for name in ("joints", "tool_path", "error", "torque", "water")]
     for p in written:
