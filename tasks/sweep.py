@@ -16,6 +16,7 @@ process pool or on Ray, resumable and crash-safe.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import multiprocessing
@@ -56,15 +57,19 @@ class SweepOptions:
     Attributes:
         out: Output directory.
         backend: ``local`` (process pool) or ``ray``.
-        workers: Parallel runs (local: processes; ray: CPUs of a local Ray instance).
-        address: Ray cluster address (``ray``), None for a local instance.
+        workers: Parallel runs (local: processes; ray: a new local instance's CPUs, or the
+            runs in flight on a running cluster). None: the usable cores (ray: a new
+            instance's; every CPU of a running cluster).
+        address: Ray cluster address (``ray``): ``auto``, ``local``, ``HOST:PORT`` or
+            ``ray://HOST:PORT``; None: Ray's own resolution (see
+            :mod:`bravo_sim.tasks.sweep_ray`).
         logs: Write each run's MCAP log to ``out/logs/<run id>.mcap``.
         force: Reuse a directory made by another grid or model.
     """
 
     out: Path
     backend: str = "local"
-    workers: int = 1
+    workers: int | None = 1
     address: str | None = None
     logs: bool = False
     force: bool = False
@@ -105,9 +110,6 @@ def prepare(out: Path, record: dict, force: bool) -> dict[str, dict]:
     """
     out = check_output_directory(out, "sweep")
     runs = out / RUNS
-    runs.mkdir(exist_ok=True)
-    for stale in runs.glob(".*.partial"):  # left by a kill -9 mid-write
-        stale.unlink()
     path = out / MANIFEST
     if path.exists():
         try:
@@ -126,6 +128,9 @@ def prepare(out: Path, record: dict, force: bool) -> dict[str, dict]:
             if not same_model:
                 for old in runs.glob("*.json"):
                     old.unlink()
+    runs.mkdir(exist_ok=True)  # only now: a refused directory is left as it was
+    for stale in runs.glob(".*.partial"):  # left by a kill -9 mid-write
+        stale.unlink()
     write_text_atomically(path, json.dumps(record, indent=1, sort_keys=True))
     completed = {}
     wanted = set(record["runs"])
@@ -240,13 +245,13 @@ def _pool_task(task: tuple[RunSpec, str | None]) -> dict:
     return run_one(spec, _PLANS[spec.plan_key], log_dir)
 
 
-def _local(specs, plans, options: SweepOptions, log_dir, on_done: Callable[[dict], None]) -> None:
+def _local(specs, plans, log_dir, on_done: Callable[[dict], None], options: SweepOptions) -> None:
     # fork: no re-import per worker (1-2 s each, which would be most of a small sweep's
     # overhead); this process has started no threads by now. The initializer resets the
     # signal handlers it inherits. Elsewhere, spawn.
     method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
     context = multiprocessing.get_context(method)
-    pool = context.Pool(options.workers, initializer=_init_worker, initargs=(plans,), maxtasksperchild=None)
+    pool = context.Pool(options.workers or usable_cores(), initializer=_init_worker, initargs=(plans,), maxtasksperchild=None)
     try:
         for record in pool.imap_unordered(_pool_task, [(s, log_dir) for s in specs], chunksize=1):
             on_done(record)
@@ -256,32 +261,6 @@ def _local(specs, plans, options: SweepOptions, log_dir, on_done: Callable[[dict
         raise
     finally:
         pool.join()
-
-
-def _ray(specs, plans, options: SweepOptions, log_dir, on_done: Callable[[dict], None]) -> None:
-    try:
-        import ray
-    except ImportError:
-        raise BravoSimError("the ray backend needs Ray: pip install 'bravo-sim[ray]'") from None
-    started_here = not ray.is_initialized()
-    if started_here:
-        kwargs = {"address": options.address} if options.address else {"num_cpus": options.workers}
-        ray.init(include_dashboard=False, log_to_driver=False, configure_logging=False, **kwargs)
-    try:
-        refs = {key: ray.put(plan) for key, plan in plans.items()}
-        remote = ray.remote(num_cpus=1, max_retries=0)(run_one)
-        pending = [remote.remote(spec, refs[spec.plan_key], log_dir) for spec in specs]
-        try:
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
-                on_done(ray.get(done[0]))
-        except BaseException:
-            for ref in pending:
-                ray.cancel(ref, force=True)
-            raise
-    finally:
-        if started_here:
-            ray.shutdown()
 
 
 @dataclass
@@ -314,16 +293,23 @@ def run_sweep(
     specs: list[RunSpec],
     options: SweepOptions,
     progress: Callable[[dict, int, int], None] | None = None,
+    announce: Callable[[str], None] | None = None,
 ) -> SweepOutcome:
     """Run every spec not yet done in ``options.out``; write the records as they finish.
+
+    The backend is checked first (Ray: the cluster answers), then the directory: bad input
+    of either kind writes nothing.
 
     Args:
         grid: The grid as given (recorded in ``sweep.json``).
         specs: Its runs (:func:`bravo_sim.tasks.sweep_grid.expand`).
         options: Backend, workers, output.
         progress: Called with (record, done, total) after each run.
+        announce: Called once both are accepted, before any run, with where the runs go
+            (e.g. ``local, 2 workers``).
 
     Raises:
+        RayUnavailableError, RayAddressError: Before anything is written.
         OutputPathError, SweepDirectoryError: Before anything runs.
         Interrupted: On SIGINT/SIGTERM, after every finished run is on disk.
     """
@@ -332,6 +318,28 @@ def run_sweep(
 
         raise UnknownNameError("backend", options.backend, BACKENDS)
     began = time.perf_counter()
+    if options.backend == "ray":
+        from bravo_sim.tasks.sweep_ray import connect
+
+        session = connect(options.address, options.workers, usable_cores())
+        where, backend = session.description, functools.partial(session.run, run_one)
+    else:
+        session, where = None, f"local, {options.workers or usable_cores()} workers"
+        backend = functools.partial(_local, options=options)
+
+    def start() -> None:
+        if announce is not None:
+            announce(where)
+
+    try:
+        return _sweep(grid, specs, options, backend, began, progress, start)
+    finally:
+        if session is not None:
+            session.close()
+
+
+def _sweep(grid, specs, options: SweepOptions, backend: Callable, began: float, progress, start: Callable[[], None]) -> SweepOutcome:
+    """:func:`run_sweep` once its backend is ready: ``start`` is called once the directory is."""
     out = Path(options.out)
     done = prepare(out, manifest(grid, specs), options.force)
     todo = [s for s in specs if s.run_id not in done]
@@ -348,10 +356,9 @@ def run_sweep(
         if progress is not None:
             progress(record, count["n"], len(specs))
 
+    start()
     if todo:
-        plans = make_plans(todo)
-        backend = _local if options.backend == "local" else _ray
-        backend(todo, plans, options, log_dir, on_done)
+        backend(todo, make_plans(todo), log_dir=log_dir, on_done=on_done)
     records = [done[s.run_id] for s in specs if s.run_id in done]
     return SweepOutcome(records, ran=len(todo), skipped=len(specs) - len(todo), wall_time_s=time.perf_counter() - began)
 

@@ -11,6 +11,7 @@ import sys
 from bravo_sim.errors import InvalidArgumentError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS
 from bravo_sim.tasks.catalog import ARM_NAMES, DRAG_MODEL_NAMES, SCENARIOS
+from bravo_sim.tasks.sweep_ray import ADDRESS_FORMS, CONNECT_TIMEOUT_S
 
 FLAG_KEYS = ("scenario", "current", "controller", "controller_model", "drag_factor", "turbulence", "turbulence_time",
              "encoder_noise", "encoder_resolution", "seed", "drag_model", "arm")
@@ -46,8 +47,13 @@ def add_parser(sub, finite, non_negative, positive, seed, path) -> None:
     sweep.add_argument("--out", type=path, default=None, metavar="DIR",
                        help="output directory (default sweeps/GRIDHASH: the same grid resumes in the same place)")
     sweep.add_argument("--backend", choices=("local", "ray"), default="local")
-    sweep.add_argument("--address", default=None, help="Ray cluster address (ray backend; default: a local Ray instance)")
-    sweep.add_argument("--workers", type=int, default=None, help="parallel runs (default: the usable cores)")
+    sweep.add_argument("--address", default=None,
+                       help=f"Ray cluster (ray backend): {ADDRESS_FORMS} (default: RAY_ADDRESS, else the cluster "
+                            f"`ray start` started on this machine, else a new local instance); it must answer within "
+                            f"{CONNECT_TIMEOUT_S:g} s, checked before anything is written")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="parallel runs (default: the usable cores; on a running Ray cluster: every CPU it has, "
+                            "a number caps the runs in flight)")
     sweep.add_argument("--logs", action="store_true", help="write each run's MCAP log to DIR/logs/RUNID.mcap")
     sweep.add_argument("--force", action="store_true", help="reuse a directory made by another grid or model")
     sweep.add_argument("--dry-run", action="store_true", help="print the runs and their count, run nothing")
@@ -112,8 +118,10 @@ def main(args: argparse.Namespace) -> int:
     specs = expand(grid)
     if args.workers is not None and args.workers < 1:
         raise InvalidArgumentError(f"--workers must be >= 1, got {args.workers}")
-    if args.address and args.backend != "ray":
+    if args.address is not None and args.backend != "ray":
         raise InvalidArgumentError("--address is for the ray backend: add --backend ray")
+    if args.address is not None and not args.address.strip():
+        raise InvalidArgumentError(f"--address must not be empty; it takes {ADDRESS_FORMS}")
     if args.dry_run:
         for spec in specs:
             print(spec.run_id, json.dumps(spec.parameters(), sort_keys=True))
@@ -121,19 +129,21 @@ def main(args: argparse.Namespace) -> int:
         return 0
     from bravo_sim import interrupts
     from bravo_sim.mujoco_warnings import route_to_logging
-    from bravo_sim.tasks.sweep import SweepOptions, progress_printer, run_sweep, usable_cores
+    from bravo_sim.tasks.sweep import SweepOptions, progress_printer, run_sweep
     from bravo_sim.tasks.sweep_report import summarize, summary_markdown, write_reports
 
-    from bravo_sim.outputs import check_output_directory
-
-    out = check_output_directory(Path(args.out or default_out(grid)), "sweep")
-    options = SweepOptions(out=out, backend=args.backend, workers=args.workers or usable_cores(),
-                           address=args.address, logs=args.logs, force=args.force)
+    # Checked by run_sweep, backend first: a bad address or directory writes nothing.
+    out = Path(args.out or default_out(grid))
+    options = SweepOptions(out=out, backend=args.backend, workers=args.workers, address=args.address, logs=args.logs,
+                           force=args.force)
     route_to_logging()  # the pool's workers inherit it
     update, close = progress_printer()
-    print(f"bravo-sim: sweep of {len(specs)} runs into {out} ({options.backend}, {options.workers} workers)", file=sys.stderr, flush=True)
+
+    def announce(where: str) -> None:
+        print(f"bravo-sim: sweep of {len(specs)} runs into {out} ({where})", file=sys.stderr, flush=True)
+
     try:
-        outcome = run_sweep(grid, specs, options, progress=update)
+        outcome = run_sweep(grid, specs, options, progress=update, announce=announce)
     except interrupts.Interrupted:
         close()
         _report_partial(out, specs)
@@ -159,6 +169,8 @@ def _report_partial(out, specs) -> None:
     from bravo_sim.tasks.sweep import RUNS
     from bravo_sim.tasks.sweep_report import write_reports
 
+    if not (out / RUNS).is_dir():
+        return  # interrupted before the directory was made: nothing to report
     with interrupts.deferred():
         records = []
         for spec in specs:

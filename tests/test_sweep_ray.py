@@ -1,0 +1,178 @@
+"""bravo-sim sweep on Ray: a running cluster is found and used, a bad or silent address is one
+line and exit 2 within a bounded time, and nothing is written before the backend and the
+directory are accepted (Ray missing included)."""
+
+import json
+import os
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import pytest
+
+from bravo_sim.tasks.metrics import WALL_CLOCK_KEYS
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _need_ray():
+    if os.environ.get("BRAVO_SIM_REQUIRE_RAY") != "1":
+        pytest.importorskip("ray")
+
+
+def _free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+@pytest.fixture
+def ray_env():
+    """An environment of this test's own: Ray's temp dir (where `ray start` records its
+    cluster) private, no RAY_ADDRESS, and a token of its own (Ray's token authentication)."""
+    _need_ray()
+    temp = tempfile.mkdtemp(prefix="bsr", dir="/tmp")  # short: Ray's socket paths live under it
+    env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
+    env.update(RAY_TMPDIR=temp, RAY_AUTH_TOKEN=secrets.token_hex(32), PYTHONPATH=ROOT, MUJOCO_GL="egl")
+    yield env
+    shutil.rmtree(temp, ignore_errors=True)
+
+
+@pytest.fixture
+def ray_cluster(ray_env):
+    """A user's `ray start --head` (1 CPU), stopped afterwards by its own process only.
+
+    Yields:
+        (environment, head address).
+    """
+    ray = Path(sys.executable).with_name("ray")
+    argv = [str(ray), "start", "--head", f"--port={_free_port()}", "--num-cpus=1", "--include-dashboard=false",
+            "--disable-usage-stats", "--block"]
+    # --block: this process owns the cluster and takes it down on SIGTERM (`ray stop` would
+    # stop every Ray process of the user, other sessions' included).
+    head = subprocess.Popen(argv, env=ray_env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    record = Path(ray_env["RAY_TMPDIR"]) / "ray" / "ray_current_cluster"
+    try:
+        began = time.monotonic()
+        while not record.exists():
+            assert head.poll() is None, "ray start failed"
+            assert time.monotonic() - began < 90, "ray start took over 90 s"
+            time.sleep(0.2)
+        yield ray_env, record.read_text().strip()
+    finally:
+        head.send_signal(signal.SIGTERM)
+        try:
+            head.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait()
+
+
+def _sweep(*argv, env, cwd, timeout=180):
+    return subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", "sweep", *argv], capture_output=True, text=True,
+                          cwd=cwd, env=env, timeout=timeout)
+
+
+WALL = {*WALL_CLOCK_KEYS, "cpu_time_s"}
+SMALL = ["--scenario", "tank_cleaning", "--current", "0.3", "--turbulence", "0.1", "--seed", "0", "1"]
+
+
+@pytest.mark.slow
+def test_a_running_cluster_is_found_and_used(ray_cluster, tmp_path):
+    env, address = ray_cluster
+    found = _sweep(*SMALL, "--backend", "ray", "--out", "found", "--json", env=env, cwd=tmp_path)
+    assert found.returncode == 0, found.stderr
+    assert "Traceback" not in found.stderr
+    assert found.stderr.splitlines()[0] == f"bravo-sim: sweep of 2 runs into found (ray cluster at {address}, 1 CPUs)"
+    report = json.loads(found.stdout.splitlines()[-1])
+    assert report["ran"] == 2 and report["ok"] == 2
+    named = _sweep(*SMALL, "--backend", "ray", "--address", address, "--workers", "1", "--out", "named", env=env, cwd=tmp_path)
+    assert named.returncode == 0, named.stderr
+    assert f"(ray cluster at {address}, 1 CPUs, 1 runs in flight)" in named.stderr.splitlines()[0]
+    physics = [{p.name: {k: v for k, v in json.loads(p.read_text()).items() if k not in WALL}
+                for p in (tmp_path / out / "runs").glob("*.json")} for out in ("found", "named")]
+    assert physics[0] == physics[1] and len(physics[0]) == 2
+
+
+def _gcs_servers_running() -> bool:
+    """Any Ray cluster on this machine (`auto` would fall back to it)."""
+    for comm in Path("/proc").glob("[0-9]*/comm"):
+        try:
+            if comm.read_text().strip() == "gcs_server":
+                return True
+        except OSError:
+            continue
+    return False
+
+
+@pytest.mark.parametrize(
+    "address, message",
+    [
+        ("127.0.0.1:1", "no Ray cluster at 127.0.0.1:1: connection refused"),
+        ("garbage", "cannot use Ray at garbage: Invalid address format"),
+        ("ray://127.0.0.1:1", "no Ray cluster at ray://127.0.0.1:1: connection refused"),
+        ("auto", "cannot use Ray at auto: Could not find any running Ray instance"),
+        ("", "--address must not be empty; it takes auto, local, HOST:PORT or ray://HOST:PORT"),
+    ],
+)
+def test_a_bad_address_is_one_line_exit_2_and_writes_nothing(ray_env, tmp_path, address, message):
+    if address == "auto" and _gcs_servers_running():
+        pytest.skip("a Ray cluster runs on this machine: `auto` would find it")
+    result = _sweep(*SMALL, "--backend", "ray", "--address", address, "--out", "o", env=ray_env, cwd=tmp_path, timeout=60)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"bravo-sim: error: {message}"), result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_address_that_does_not_answer_is_refused_in_bounded_time(ray_env, monkeypatch):
+    from bravo_sim.tasks.sweep_ray import RayAddressError, probe
+
+    for key, value in ray_env.items():
+        monkeypatch.setenv(key, value)
+    with socket.socket() as silent:  # accepts connections and never says a word, as a hung head would
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        address = "127.0.0.1:%d" % silent.getsockname()[1]
+        began = time.monotonic()
+        with pytest.raises(RayAddressError, match=f"no Ray cluster answered at {address} within 4 s"):
+            probe(address, timeout=4.0)
+        assert time.monotonic() - began < 8.0
+
+
+def test_without_ray_the_ray_backend_is_refused_and_nothing_written(tmp_path):
+    blocker = tmp_path / "no_ray"
+    blocker.mkdir()
+    (blocker / "sitecustomize.py").write_text(
+        "import sys\n"
+        "class _NoRay:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name == 'ray' or name.startswith('ray.'):\n"
+        "            raise ModuleNotFoundError(\"No module named 'ray'\", name=name)\n"
+        "sys.meta_path.insert(0, _NoRay())\n"
+    )
+    env = {**os.environ, "PYTHONPATH": f"{blocker}{os.pathsep}{ROOT}"}
+    result = _sweep(*SMALL, "--backend", "ray", "--out", "o", env=env, cwd=tmp_path, timeout=60)
+    assert result.returncode == 2, result.stderr
+    assert result.stderr.strip() == "bravo-sim: error: the ray backend needs Ray: pip install 'bravo-sim[ray]'"
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_refused_directory_is_refused_before_the_sweep_is_announced(tmp_path):
+    from bravo_sim.tasks.sweep import MANIFEST, model_hashes
+
+    (tmp_path / "o").mkdir()
+    (tmp_path / "o" / MANIFEST).write_text(json.dumps({"grid": {"scenario": "fish_pickup"}, "models": model_hashes()}))
+    result = _sweep(*SMALL, "--out", "o", env={**os.environ, "PYTHONPATH": ROOT}, cwd=tmp_path, timeout=60)
+    assert result.returncode == 2
+    assert result.stderr.strip().splitlines() == [
+        "bravo-sim: error: o holds a sweep made by a different grid; choose another --out, or --force to reuse it "
+        "(runs of changed models are discarded)"
+    ]
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [MANIFEST]
