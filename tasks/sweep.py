@@ -177,14 +177,15 @@ def run_one(spec: RunSpec, plan, log_dir: str | None) -> dict:
     """Run one spec; never raises for what the run itself does (its status says it).
 
     Returns:
-        The record: run id, parameters, status (ok/failed/diverged/error), error, every
-        metric of ``bravo-sim run --json``, wall and CPU time [s], log path.
+        The record: run id, parameters, whether its fish or patch was drawn at random,
+        status (ok/failed/diverged/error), error, every metric of ``bravo-sim run --json``
+        (its ``fish`` and ``patch``: where they were), wall and CPU time [s], log path.
     """
     import bravo_sim
     from bravo_sim.tasks.runner import RunConfig, run
 
     began, cpu = time.perf_counter(), time.process_time()
-    record = {"run_id": spec.run_id, **spec.parameters()}
+    record = {"run_id": spec.run_id, **spec.parameters(), "random_geometry": spec.random_geometry}
     metrics: dict = {}
     try:
         if isinstance(plan, BaseException):

@@ -17,8 +17,10 @@ may add explicit runs (any keys; the rest take the defaults)::
     controller = "robust"
 
 Combinations that do not apply collapse into one run (a drag factor without the nominal
-model; a current, direction or turbulence without water; seeds when neither turbulence nor
-encoder noise draws from them), so the grid holds no duplicates.
+model; a current, direction or turbulence without water; a direction or turbulence at
+zero current, which keep the grid's first; seeds when nothing draws from them: no
+turbulence in a current, no encoder noise, no random fish or patch), so the grid holds no
+duplicates. A run that is left keeps its id.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ import itertools
 import json
 import math
 import tomllib
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from bravo_sim.errors import InvalidArgumentError, UnknownNameError
@@ -50,6 +52,10 @@ DEFAULT_DIRECTION = (0.0, 1.0, 0.0)
 
 _ADDED_LATER = {"fish": None, "patch": None, "drag_model": "ellipsoid", "arm": DEFAULT_ARM}
 """RunSpec fields added after the first sweeps, with the defaults that leave a run id as it was."""
+
+_NOT_PARAMETERS = ("random_geometry",)
+"""RunSpec fields that say how a run was chosen, not what it is: outside its id and its
+parameters (so also outside its log)."""
 
 
 class GridError(InvalidArgumentError):
@@ -78,6 +84,8 @@ class RunSpec:
         patch: tank_cleaning's patch (angle [rad], height [m], radius [m], 0: the largest
             that fits); None: the default.
         arm: One of :data:`bravo_sim.tasks.catalog.ARM_NAMES`.
+        random_geometry: The fish or patch was drawn from the seed (grid value ``random``);
+            the same pose given explicitly is the same run, so this is not compared.
     """
 
     scenario: str
@@ -96,12 +104,13 @@ class RunSpec:
     fish: tuple[float, float, float] | None = None
     patch: tuple[float, float, float] | None = None
     arm: str = DEFAULT_ARM
+    random_geometry: bool = field(default=False, compare=False)
 
     @property
     def run_id(self) -> str:
         """Stable id: the first 16 hex digits of the SHA-256 of the parameters' canonical JSON
         (parameters added later are left out at their defaults, so older ids still hold)."""
-        params = {k: v for k, v in asdict(self).items() if _ADDED_LATER.get(k, object()) != v}
+        params = {k: v for k, v in self._fields().items() if _ADDED_LATER.get(k, object()) != v}
         text = json.dumps(params, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -118,9 +127,12 @@ class RunSpec:
         x, y, _ = self.current_direction
         return round(math.degrees(math.atan2(y, x)), 6) if (x or y) else float("nan")
 
+    def _fields(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if k not in _NOT_PARAMETERS}
+
     def parameters(self) -> dict:
         """Flat, CSV-ready parameters."""
-        out = asdict(self)
+        out = self._fields()
         out["current_direction"] = " ".join(f"{v:g}" for v in self.current_direction)
         for key in ("fish", "patch"):
             out[key] = None if out[key] is None else " ".join(f"{v:g}" for v in out[key])
@@ -237,8 +249,10 @@ def _axes(entry: dict, where: str) -> dict[str, list]:
     return axes
 
 
-def _spec(values: dict) -> RunSpec:
-    """One run from one combination, defaults filled and inapplicable values collapsed."""
+def _spec(values: dict, first: dict) -> RunSpec:
+    """One run from one combination, defaults filled and inapplicable values collapsed
+    (``first``: each key's first value, which a collapsed key keeps where it has no default
+    of its own, so that the run left keeps the id it had)."""
     scenario = values["scenario"]
     settings = SCENARIOS[scenario]
     water = True if values["water"] is None else values["water"]
@@ -248,13 +262,22 @@ def _spec(values: dict) -> RunSpec:
     turbulence = values["turbulence"] or 0.0
     if not water:
         current, direction, turbulence = 0.0, DEFAULT_DIRECTION, 0.0
+    elif current == 0.0:
+        # Still water has no direction and no fluctuation (its sigma is I |U|).
+        direction = first["current_direction"] or DEFAULT_DIRECTION
+        turbulence = first["turbulence"] or 0.0
     encoder_noise = values["encoder_noise"] or 0.0
     seed = 0 if values["seed"] is None else values["seed"]
     fish = values["fish"] if scenario == "fish_pickup" else None
     patch = values["patch"] if scenario == "tank_cleaning" else None
-    if turbulence == 0.0 and encoder_noise == 0.0 and RANDOM not in (fish, patch):
-        seed = 0  # nothing draws from it: other seeds would repeat the same run
-    if RANDOM in (fish, patch):  # drawn now, so that the run's parameters say where it was
+    random_geometry = RANDOM in (fish, patch)
+    # Seeds that nothing draws from would repeat the same run: one is left.
+    if encoder_noise == 0.0 and not random_geometry:
+        if turbulence == 0.0:
+            seed = 0
+        elif current == 0.0:  # still water's turbulence draws nothing either
+            seed = first["seed"] or 0
+    if random_geometry:  # drawn now, so that the run's parameters say where it was
         from bravo_sim.tasks import placement
 
         planner = _drawing_planner()
@@ -286,6 +309,7 @@ def _spec(values: dict) -> RunSpec:
         fish=fish,
         patch=patch,
         arm=values["arm"] or DEFAULT_ARM,
+        random_geometry=random_geometry,
     )
 
 
@@ -305,12 +329,14 @@ def expand(grid: dict) -> list[RunSpec]:
     specs: list[RunSpec] = []
     if grid:
         axes = _axes(grid, "grid")
+        first = {key: values[0] for key, values in axes.items()}
         for combination in itertools.product(*axes.values()):
-            specs.append(_spec(dict(zip(axes, combination))))
+            specs.append(_spec(dict(zip(axes, combination)), first))
     for i, run in enumerate(explicit):
         axes = _axes(run, f"runs[{i}]")
+        first = {key: values[0] for key, values in axes.items()}
         for combination in itertools.product(*axes.values()):
-            specs.append(_spec(dict(zip(axes, combination))))
+            specs.append(_spec(dict(zip(axes, combination)), first))
     unique = list(dict.fromkeys(specs))
     if not unique:
         raise GridError("the grid is empty: give at least a scenario")

@@ -2,7 +2,9 @@
 ``summary.md`` (per group), ``tool_error_vs_current.png`` and ``success_heatmap.png``.
 
 A group is every run that differs only in its seed and its current's direction: what a
-controller achieves at one speed in every direction and under every random draw.
+controller achieves at one speed, on one fish pose or wall patch, in every direction and
+under every random draw (a fish or patch drawn at random from each seed is one group,
+``random``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ PARAMETERS = (
 )
 OUTCOME = ("status", "error", "success", "wall_time_s", "cpu_time_s", "log")
 GROUP_BY = ("scenario", "water", "controller_model", "controller", "current", "drag_factor", "turbulence",
-            "turbulence_time", "encoder_noise", "encoder_resolution", "drag_model", "arm")
+            "turbulence_time", "encoder_noise", "encoder_resolution", "drag_model", "arm", "fish", "patch")
+GEOMETRY = ("fish", "patch")
 SUMMARY_COLUMNS = (*GROUP_BY, "runs", "success_rate", "median_max_tcp_error_mm", "worst_max_tcp_error_mm",
                    "worst_torque_ratio", "diverged", "errors")
 
@@ -59,12 +62,23 @@ def results_table(records: list[dict]) -> tuple[list[dict], list[str]]:
     return rows, [*PARAMETERS, *OUTCOME, *metrics]
 
 
+def _group_value(record: dict, key: str):
+    """A record's value of a :data:`GROUP_BY` key; a fish or patch as ``x y z`` (as the
+    parameters write it, whether the run reported a list or not), or ``random``."""
+    value = record.get(key)
+    if key not in GEOMETRY or value is None:
+        return value
+    if record.get("random_geometry"):
+        return "random"
+    return value if isinstance(value, str) else " ".join(f"{v:g}" for v in value)
+
+
 def summarize(records: list[dict]) -> list[dict]:
     """Per group: runs, success rate, median and worst of the runs' max tool error [mm],
     worst torque ratio, diverged and errored counts."""
     groups: dict[tuple, list[dict]] = defaultdict(list)
     for record in records:
-        groups[tuple(record.get(k) for k in GROUP_BY)].append(record)
+        groups[tuple(_group_value(record, k) for k in GROUP_BY)].append(record)
     summary = []
     for key, members in groups.items():
         errors = sorted(r["max_tcp_error_mm"] for r in members if r.get("max_tcp_error_mm") is not None)
@@ -120,6 +134,15 @@ def _heading(record: dict) -> float:
     return round(math.degrees(math.atan2(y, x)), 1)
 
 
+def curve_labels(rows: list[dict]) -> list[str]:
+    """One curve of tool error over current per controller model and controller, and per
+    value of every other group key that varies among ``rows`` (a geometry, an arm ...):
+    each row's curve, named by those values."""
+    varying = [k for k in GROUP_BY if k not in ("scenario", "water", "current", "controller_model", "controller")
+               and len({row[k] for row in rows}) > 1]
+    return [" / ".join([row["controller_model"], row["controller"], *(f"{k} {_fmt(row[k])}" for k in varying)]) for row in rows]
+
+
 def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
     """Tool error against current speed per controller model and controller, and the
     success rate over current speed x direction, one panel per scenario."""
@@ -135,15 +158,14 @@ def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
     scenarios = sorted({r["scenario"] for r in summary})
     fig, axes = plt.subplots(1, len(scenarios), figsize=(6 * len(scenarios), 4.5), squeeze=False)
     for ax, scenario in zip(axes[0], scenarios):
+        rows = [r for r in summary if r["scenario"] == scenario and r["water"] and r["median_max_tcp_error_mm"] is not None]
         lines = defaultdict(list)
-        for row in summary:
-            if row["scenario"] == scenario and row["water"] and row["median_max_tcp_error_mm"] is not None:
-                lines[(row["controller_model"], row["controller"])].append((row["current"], row["median_max_tcp_error_mm"],
-                                                                            row["worst_max_tcp_error_mm"]))
-        for (model, controller), points in sorted(lines.items()):
+        for row, label in zip(rows, curve_labels(rows)):
+            lines[label].append((row["current"], row["median_max_tcp_error_mm"], row["worst_max_tcp_error_mm"]))
+        for label, points in sorted(lines.items()):
             points.sort()
             speed, median, worst = (np.array(v) for v in zip(*points))
-            line, = ax.plot(speed, np.maximum(median, 1e-3), "o-", label=f"{model} / {controller}")
+            line, = ax.plot(speed, np.maximum(median, 1e-3), "o-", label=label)
             ax.plot(speed, np.maximum(worst, 1e-3), "v:", color=line.get_color(), alpha=0.6)
         ax.set_yscale("log")
         ax.set_xlabel("current speed [m/s]")
@@ -152,7 +174,7 @@ def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
         ax.grid(alpha=0.3, which="both")
         if lines:
             ax.legend(fontsize="small")
-    fig.suptitle("tool error against current speed, per controller model / controller")
+    fig.suptitle("tool error against current speed, per controller model / controller (/ what else varies)")
     fig.tight_layout()
     written.append(out / "tool_error_vs_current.png")
     _save(fig, written[-1])
@@ -182,7 +204,7 @@ def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
         ax.set_ylabel("current speed [m/s]")
         ax.set_title(scenario)
         fig.colorbar(image, ax=ax, label="success rate [%]")
-    fig.suptitle("success rate over current speed and direction (all controllers, models, seeds)")
+    fig.suptitle("success rate over current speed and direction (all controllers, models, geometries, seeds)")
     fig.tight_layout()
     written.append(out / "success_heatmap.png")
     _save(fig, written[-1])

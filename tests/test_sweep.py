@@ -29,8 +29,9 @@ def test_grid_is_the_product_with_inapplicable_values_collapsed():
     grid = {"scenario": ["fish_pickup", "tank_cleaning"], "current": [0.0, 0.4], "controller_model": ["exact", "nominal"],
             "drag_factor": [1.0, 2.0], "seed": [0, 1, 2]}
     specs = expand({**grid, "turbulence": 0.1})
-    # nominal: 2 drag factors; exact: the drag factor collapses to one run.
-    assert len(specs) == 2 * 2 * (2 + 1) * 3
+    # nominal: 2 drag factors; exact: the drag factor collapses to one run; still water
+    # (current 0): its turbulence draws nothing, the seeds collapse.
+    assert len(specs) == 2 * (2 + 1) * (1 + 3)
     assert len(expand(grid)) == 2 * 2 * (2 + 1)  # nothing random: the seeds collapse
     assert {s.drag_factor for s in specs if s.controller_model == "exact"} == {None}
     dry = expand({"scenario": "fish_pickup", "water": "both", "current": [0.2, 0.4], "turbulence": 0.1})
@@ -222,7 +223,8 @@ def test_arm_is_a_grid_key_and_keeps_the_2020_run_ids():
     assert [s.arm for s in specs] == ["bravo7_2020", "bravo7_mk2"]
     assert specs[0].plan_key != specs[1].plan_key and specs[0].run_id != specs[1].run_id
     # The default arm leaves the id as it was before the key existed.
-    fields = {k: v for k, v in asdict(specs[0]).items() if k not in ("arm", "fish", "patch", "drag_model")}
+    later = ("arm", "fish", "patch", "drag_model", "random_geometry")
+    fields = {k: v for k, v in asdict(specs[0]).items() if k not in later}
     assert specs[0].run_id == hashlib.sha256(json_.dumps(fields, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
     with pytest.raises(UnknownNameError, match="valid: bravo7_2020, bravo7_mk2, bravo7_mk2_ft"):
         expand({"scenario": "fish_pickup", "arm": "bravo5"})
