@@ -191,8 +191,8 @@ def connect(address: str | None, workers: int | None, new_instance_cpus: int) ->
             cannot start.
     """
     ray = _import_ray()
-    if ray.is_initialized():  # the caller's own connection: use it, leave it open
-        return RaySession(ray, "ray, the caller's connection", workers, connected_here=False)
+    if ray.is_initialized():  # the caller's own connection: use it as it is, leave it open
+        return RaySession(ray, "ray, the caller's connection", None, connected_here=False)
     if address in (None, "local"):
         cpus = workers or new_instance_cpus
         try:

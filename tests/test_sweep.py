@@ -4,9 +4,11 @@ tables checked against hand counts, and one clear line for bad input."""
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -62,7 +64,7 @@ def test_bad_grids_are_refused(grid, message):
 SMALL = {"scenario": "tank_cleaning", "current": 0.4, "controller": ["idc", "robust"], "turbulence": 0.2, "seed": [0, 1]}
 
 
-def test_worker_count_and_backend_change_nothing_but_time(tmp_path):
+def test_worker_count_and_backend_change_nothing_but_time(tmp_path, monkeypatch):
     specs = expand(SMALL)
     one = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "one", workers=1))
     two = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "two", workers=2))
@@ -70,7 +72,15 @@ def test_worker_count_and_backend_change_nothing_but_time(tmp_path):
     assert _physics(one.records) == _physics(two.records)
     if os.environ.get("BRAVO_SIM_REQUIRE_RAY") != "1":
         pytest.importorskip("ray")
-    on_ray = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "ray", backend="ray", workers=2))
+    # A new instance of this test's own, not a cluster another session's `ray start` left
+    # running (Ray's temp dir short: its socket paths live under it).
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    ray_temp = tempfile.mkdtemp(prefix="bsr", dir="/tmp")
+    monkeypatch.setenv("RAY_TMPDIR", ray_temp)
+    try:
+        on_ray = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "ray", backend="ray", workers=2))
+    finally:
+        shutil.rmtree(ray_temp, ignore_errors=True)
     assert _physics(on_ray.records) == _physics(one.records)
     again = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "one", workers=2))
     assert again.ran == 0 and again.skipped == 4  # resumed: nothing left to do
