@@ -72,6 +72,31 @@ def ray_cluster(ray_env):
         except subprocess.TimeoutExpired:
             os.killpg(head.pid, signal.SIGKILL)
             head.wait()
+        _reap(ray_env["RAY_TMPDIR"])
+
+
+def _reap(temp: str, grace: float = 30.0) -> None:
+    """Wait for the cluster's processes (those naming its private temp dir) to end; kill the
+    ones left after ``grace`` seconds."""
+    deadline = time.monotonic() + grace
+    while True:
+        left = []
+        for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+            try:
+                if temp.encode() in cmdline.read_bytes():
+                    left.append(int(cmdline.parent.name))
+            except OSError:
+                continue
+        if not left:
+            return
+        if time.monotonic() > deadline:
+            for pid in left:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            return
+        time.sleep(0.2)
 
 
 def _sweep(*argv, env, cwd, timeout=180):
