@@ -4,9 +4,11 @@ tables checked against hand counts, and one clear line for bad input."""
 import csv
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 import pytest
@@ -29,8 +31,9 @@ def test_grid_is_the_product_with_inapplicable_values_collapsed():
     grid = {"scenario": ["fish_pickup", "tank_cleaning"], "current": [0.0, 0.4], "controller_model": ["exact", "nominal"],
             "drag_factor": [1.0, 2.0], "seed": [0, 1, 2]}
     specs = expand({**grid, "turbulence": 0.1})
-    # nominal: 2 drag factors; exact: the drag factor collapses to one run.
-    assert len(specs) == 2 * 2 * (2 + 1) * 3
+    # nominal: 2 drag factors; exact: the drag factor collapses to one run; still water
+    # (current 0): its turbulence draws nothing, the seeds collapse.
+    assert len(specs) == 2 * (2 + 1) * (1 + 3)
     assert len(expand(grid)) == 2 * 2 * (2 + 1)  # nothing random: the seeds collapse
     assert {s.drag_factor for s in specs if s.controller_model == "exact"} == {None}
     dry = expand({"scenario": "fish_pickup", "water": "both", "current": [0.2, 0.4], "turbulence": 0.1})
@@ -61,7 +64,7 @@ def test_bad_grids_are_refused(grid, message):
 SMALL = {"scenario": "tank_cleaning", "current": 0.4, "controller": ["idc", "robust"], "turbulence": 0.2, "seed": [0, 1]}
 
 
-def test_worker_count_and_backend_change_nothing_but_time(tmp_path):
+def test_worker_count_and_backend_change_nothing_but_time(tmp_path, monkeypatch):
     specs = expand(SMALL)
     one = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "one", workers=1))
     two = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "two", workers=2))
@@ -69,7 +72,15 @@ def test_worker_count_and_backend_change_nothing_but_time(tmp_path):
     assert _physics(one.records) == _physics(two.records)
     if os.environ.get("BRAVO_SIM_REQUIRE_RAY") != "1":
         pytest.importorskip("ray")
-    on_ray = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "ray", backend="ray", workers=2))
+    # A new instance of this test's own, not a cluster another session's `ray start` left
+    # running (Ray's temp dir short: its socket paths live under it).
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    ray_temp = tempfile.mkdtemp(prefix="bsr", dir="/tmp")
+    monkeypatch.setenv("RAY_TMPDIR", ray_temp)
+    try:
+        on_ray = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "ray", backend="ray", workers=2))
+    finally:
+        shutil.rmtree(ray_temp, ignore_errors=True)
     assert _physics(on_ray.records) == _physics(one.records)
     again = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "one", workers=2))
     assert again.ran == 0 and again.skipped == 4  # resumed: nothing left to do
@@ -222,7 +233,8 @@ def test_arm_is_a_grid_key_and_keeps_the_2020_run_ids():
     assert [s.arm for s in specs] == ["bravo7_2020", "bravo7_mk2"]
     assert specs[0].plan_key != specs[1].plan_key and specs[0].run_id != specs[1].run_id
     # The default arm leaves the id as it was before the key existed.
-    fields = {k: v for k, v in asdict(specs[0]).items() if k not in ("arm", "fish", "patch", "drag_model")}
+    later = ("arm", "fish", "patch", "drag_model", "random_geometry")
+    fields = {k: v for k, v in asdict(specs[0]).items() if k not in later}
     assert specs[0].run_id == hashlib.sha256(json_.dumps(fields, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
     with pytest.raises(UnknownNameError, match="valid: bravo7_2020, bravo7_mk2, bravo7_mk2_ft"):
         expand({"scenario": "fish_pickup", "arm": "bravo5"})
