@@ -87,6 +87,10 @@ class FastIK:
         self.dofadr = np.array([self.model.jnt_dofadr[i] for i in ids])
         self.lower, self.upper = self.model.jnt_range[ids, 0].copy(), self.model.jnt_range[ids, 1].copy()
         self.site = self.model.site(TCP_SITE).id
+        mujoco.mj_kinematics(self.model, self.data)
+        # q1 turns the arm about +z on the 2020 arm, about -z on the MKII (its frame 0 points
+        # down): the seeds facing a target differ in sign.
+        self.base_turn = float(np.sign(self.data.xaxis[ids[0], 2]))
         self.damping = damping
         self._jacp, self._jacr, self._jac = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv)), np.zeros((6, 6))
         if not (np.array_equal(self.qadr, np.arange(6)) and np.array_equal(self.dofadr, np.arange(6))):
@@ -96,7 +100,7 @@ class FastIK:
         """Seeds for a tcp at ``position`` [m]: the base facing it or turned away (q1), each of
         shoulder, elbow and wrist bend low or high (q2, q3, q5), three forearm rolls (q4),
         the last roll mid-range (q6); every one inside the ranges [rad] (48, 6)."""
-        facing = float(np.arctan2(position[1], position[0]))
+        facing = self.base_turn * float(np.arctan2(position[1], position[0]))
         base = [self._wrap(facing - np.pi, 0), self._wrap(facing, 0)]
         grid = itertools.product(base, (0.9, 2.0), (1.0, 2.3), (np.pi / 2, np.pi, 3 * np.pi / 2), (0.9, 2.3), (np.pi,))
         return np.clip(np.array(list(grid)), self.lower + 0.01, self.upper - 0.01)
@@ -140,7 +144,9 @@ class FastIK:
                 err[3:] = 0.0
             e_pos, e_rot = math.sqrt(err[:3] @ err[:3]), math.sqrt(err[3:] @ err[3:])
             if e_pos < POSITION_TOLERANCE and e_rot < ANGLE_TOLERANCE:
-                return q, True
+                # The error above is sin(angle) about the axis: it vanishes at a half turn too,
+                # where the solver also settles; that pose is the target turned over, not it.
+                return q, _same_side(r, rotation, tool_axis)
             total = e_pos + w * e_rot
             stalled = stalled + 1 if total > 0.99 * best else 0
             best = min(best, total)
@@ -163,6 +169,17 @@ class FastIK:
     def margin(self, q: np.ndarray) -> float:
         """Smallest distance of configurations ``q`` (..., 6) to a joint range [rad]."""
         return float(np.min(np.minimum(q - self.lower, self.upper - q)))
+
+
+def _same_side(r: np.ndarray, rotation: np.ndarray | None, tool_axis: np.ndarray | None) -> bool:
+    """Whether the tcp rotation ``r`` is within a quarter turn of the target ``rotation`` (or its
+    x axis within a quarter turn of ``tool_axis``): told apart from the half-turned pose that
+    makes the same (zero) error in :meth:`FastIK.solve`."""
+    if rotation is not None:
+        return float(np.sum(rotation * r)) > 1.0  # trace(rotation r^T) = 1 + 2 cos(angle)
+    if tool_axis is not None:
+        return float(r[:, 0] @ tool_axis) > 0.0
+    return True
 
 
 Target = tuple[np.ndarray, np.ndarray | None, np.ndarray | None]

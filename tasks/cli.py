@@ -279,6 +279,8 @@ def _simulate(args, pending, plot_dir) -> int:
     stem = pending.path.stem if pending is not None else unique_stem(args.scenario)
     print(f"bravo-sim: {args.scenario} planned and checked in {1e3 * (plan.planning_time_s + plan.verification_time_s):.0f} ms; simulating "
           f"{plan.trajectory.duration:.1f} s", file=sys.stderr, flush=True)
+    for note in plan.choices().get("notes", []):
+        print(f"bravo-sim: note: {note}", file=sys.stderr, flush=True)
     recorder = None
     if args.video:
         from bravo_sim.tasks.video import RunVideo

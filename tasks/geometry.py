@@ -38,6 +38,15 @@ def on_floor(x, y) -> np.ndarray:
 DOWN_ACROSS_FISH = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
 """Tool orientation for the pick of a fish at yaw pi/2 (long axis along world y): jaws down
 (tcp x = -z), fingers closing along world x, across the fish's body."""
+GRASP_TILTS = (0.1, 0.2, 0.3)
+"""[rad] When no branch picks the fish jaws-down, the jaws lean this far (either way) about the
+fingers' closing direction, along the fish's long axis, tried in this order [A]: the fingers still
+close symmetrically across its body at its centre. The MKII needs it: its jaws-down picks put
+the forearm roll q4 on its 0 rad stop wherever the fish lies (the pick lies in the arm's plane, so
+q4 is 0 or pi, and pi needs q5 beyond its 3.2 rad stop; models/README.md section 9.6)."""
+JAWS_DOWN_ARMS = frozenset({"bravo7_2020"})
+"""Arms that pick jaws-down only: the 2020 arm's jaws-down picks hold q4 mid-range (pi), and its
+reachable floor, random fish and plans stay the ones measured jaws-down."""
 GRASP_HEIGHT = 0.0
 """[m] The tcp closes at the fish's centre, its widest part (see scenarios)."""
 APPROACH_HEIGHT = 0.12
@@ -84,24 +93,30 @@ class FishPose:
         """[m] Its centre, lying on the floor."""
         return np.array([self.x, self.y, modelgen.FLOOR_Z + modelgen.FISH_WIDTH / 2])
 
-    def grasp_rotations(self) -> tuple[np.ndarray, np.ndarray]:
+    def grasp_rotations(self, tilt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """The two tool orientations across its body (jaws down; the second turned pi about
-        the jaws, the same grasp for symmetric fingers)."""
+        the jaws, the same grasp for symmetric fingers), leaning ``tilt`` [rad] about the
+        fingers' closing direction (the tcp y axis): along the fish's long axis."""
         c, s = math.cos(self.yaw - math.pi / 2), math.sin(self.yaw - math.pi / 2)
         rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ DOWN_ACROSS_FISH
+        if tilt != 0.0:
+            ct, st = math.cos(tilt), math.sin(tilt)
+            rotation = rotation @ np.array([[ct, 0.0, st], [0.0, 1.0, 0.0], [-st, 0.0, ct]])
         return rotation, rotation @ np.diag([1.0, -1.0, -1.0])
 
     def qpos(self) -> np.ndarray:
         """The free joint's 7 coordinates (position [m], quaternion w x y z)."""
         return np.array([*self.centre, math.cos(self.yaw / 2), 0.0, 0.0, math.sin(self.yaw / 2)])
 
-    def tasks(self) -> list[list[tuple]]:
+    def tasks(self, tilt: float = 0.0) -> list[list[tuple]]:
         """Task samples of descent and lift, one list per grasp orientation: above, down to
-        the grasp, up to the lifted pose (the grasp is sample ``descent_samples() - 1``)."""
+        the grasp, up to the lifted pose (the grasp is sample ``descent_samples() - 1``); with a
+        ``tilt`` [rad], the orientations leaning it either way (:meth:`grasp_rotations`)."""
         down = np.linspace(APPROACH_HEIGHT, GRASP_HEIGHT, descent_samples())
         up = np.linspace(GRASP_HEIGHT, LIFT_HEIGHT, int(math.ceil((LIFT_HEIGHT - GRASP_HEIGHT) / PATH_SPACING)) + 1)[1:]
         heights = np.concatenate([down, up])
-        return [[(self.centre + (0.0, 0.0, h), rotation, None) for h in heights] for rotation in self.grasp_rotations()]
+        rotations = self.grasp_rotations() if tilt == 0.0 else (*self.grasp_rotations(tilt), *self.grasp_rotations(-tilt))
+        return [[(self.centre + (0.0, 0.0, h), rotation, None) for h in heights] for rotation in rotations]
 
 
 def descent_samples() -> int:

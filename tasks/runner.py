@@ -310,6 +310,7 @@ def run(
                 "real_time_factor": sim_time / loop_wall if loop_wall > 0 else None,
                 "planning_time_s": plan.planning_time_s + plan.verification_time_s,  # with its limit and collision checks
                 **plan.geometry(),
+                **plan.choices(),
                 **_parameters(config),
                 "interrupted": interrupted is not None,
             }

@@ -39,6 +39,8 @@ from bravo_sim.tasks.geometry import (  # noqa: F401 (the pick's constants: re-e
     APPROACH_HEIGHT,
     DOWN_ACROSS_FISH,
     GRASP_HEIGHT,
+    GRASP_TILTS,
+    JAWS_DOWN_ARMS,
     LIFT_HEIGHT,
     PATH_SPACING,
     FishPose,
@@ -143,6 +145,10 @@ class Plan:
         settings: Default plant.
         thesis_reference: The thesis' figure to compare with [mm], if any.
         fish: Where the fish lies (placed in the plant by :meth:`place`), if the scenario moves it.
+        grasp_tilt: How far the jaws lean along the fish at the pick [rad] (0: jaws down; see
+            :meth:`Planner.pick`).
+        radius_cut_from: [m] The default circle radius (modelgen.CLEANING_RADIUS) when no radius
+            was asked for and the largest that fits the patch is smaller; None otherwise.
         patch: The wall patch cleaned (drawn in the plant by :meth:`place`), if any.
         seed: The seed the motion planner ran with.
     """
@@ -161,12 +167,30 @@ class Plan:
     fish: FishPose | None = None
     patch: WallPatch | None = None
     seed: int = 0
+    grasp_tilt: float = 0.0
+    radius_cut_from: float | None = None
 
     def geometry(self) -> dict:
         """JSON-ready: ``fish`` [x m, y m, yaw rad] and ``patch`` [angle rad, height m, radius m], None if unused."""
         fish = None if self.fish is None else [self.fish.x, self.fish.y, self.fish.yaw]
         patch = None if self.patch is None else [self.patch.angle, self.patch.height, self.patch.radius]
         return {"fish": fish, "patch": patch}
+
+    def choices(self) -> dict:
+        """JSON-ready: what the planner chose that differs from the scenario's default geometry,
+        with ``notes`` saying it in words; empty for the default (so its logs are unchanged)."""
+        out: dict = {}
+        notes = []
+        if self.grasp_tilt:
+            out["grasp_tilt_rad"] = self.grasp_tilt
+            notes.append(f"no jaws-down pick fits this arm here: the jaws lean {self.grasp_tilt:+.2f} rad along the fish")
+        if self.radius_cut_from is not None:
+            out["radius_cut_from_m"] = self.radius_cut_from
+            notes.append(f"circle radius {self.patch.radius:g} m, cut from the default {self.radius_cut_from:g} m: "
+                         f"the largest that fits this patch and arm")
+        if notes:
+            out["notes"] = notes
+        return out
 
     def place(self, model, data) -> None:
         """Set the plant up for this plan: the fish where it lies, the patch drawn."""
@@ -234,15 +258,44 @@ class Planner:
         return self._joint_moves(motion.waypoints)
 
     def pick_branch(self, fish: FishPose) -> Branch:
-        """The IK branch of the descent and lift over ``fish`` with the largest joint-range
-        margin, collision-free with the jaws open.
+        """The IK branch of the descent and lift over ``fish`` (see :meth:`pick`).
 
         Raises:
             BranchSearchError: Naming the cause (out of reach, joint range, collision).
         """
+        return self.pick(fish)[0]
+
+    def pick(self, fish: FishPose) -> tuple[Branch, float]:
+        """The IK branch of the descent and lift over ``fish`` with the largest joint-range
+        margin, collision-free with the jaws open, jaws down; if there is none (and the arm is
+        not one of JAWS_DOWN_ARMS), the jaws leaning the first of GRASP_TILTS that has one.
+        Returns the branch and its tilt [rad].
+
+        Raises:
+            BranchSearchError: Naming the cause of the jaws-down pick (out of reach, joint
+                range, collision), when no tilt helps either.
+        """
         collides = lambda q: self.collisions.collides(q, JAWS_OPEN)  # noqa: E731
         reachable = lambda q: self.motion.valid(q, JAWS_OPEN)  # noqa: E731 (the approach must be able to end there)
-        return best_branch(self.fast_ik, fish.tasks(), collides, "fish pickup", start_valid=reachable)
+        try:
+            return best_branch(self.fast_ik, fish.tasks(), collides, "fish pickup", start_valid=reachable), 0.0
+        except BranchSearchError as down:
+            if self.arm in JAWS_DOWN_ARMS:
+                raise
+            for tilt in GRASP_TILTS:
+                try:
+                    branch = best_branch(self.fast_ik, fish.tasks(tilt), collides, "fish pickup", start_valid=reachable)
+                except BranchSearchError:
+                    continue
+                return branch, self._tilt_of(branch, fish, tilt)
+            raise BranchSearchError(f"{down} (also with the jaws leaning up to {GRASP_TILTS[-1]:g} rad along the fish)",
+                                    down.cause) from down
+
+    def _tilt_of(self, branch: Branch, fish: FishPose, tilt: float) -> float:
+        """Which way the chosen branch leans: +``tilt`` or -``tilt`` [rad]."""
+        rotation = self.ik.tcp_pose(branch.q)[1]
+        plus = fish.grasp_rotations(tilt)
+        return tilt if min(np.abs(rotation - r).max() for r in plus) < 1e-3 else -tilt
 
     def circle_branch(self, patch: WallPatch, radius: float) -> tuple[Branch, CircularArc]:
         """The branch that traces the patch's circle of ``radius`` [m] with the largest margin.
@@ -293,7 +346,7 @@ class Planner:
         started = time.perf_counter()
         fish = FishPose() if fish is None else fish
         stowed = np.asarray(arm_parameters(self.arm).stowed_pose)
-        branch = self.pick_branch(fish)
+        branch, tilt = self.pick(fish)
         k = descent_samples()
         down_path, up_path = JointPath(branch.samples[:k]), JointPath(branch.samples[k - 1 :])
         q_above, q_grasp = down_path.knots[0], down_path.knots[-1]
@@ -325,6 +378,7 @@ class Planner:
             planning_time_s=planning_time,
             fish=fish,
             seed=seed,
+            grasp_tilt=tilt,
         )
         return self._verify(plan, check_collisions=True)
 
@@ -333,9 +387,11 @@ class Planner:
         that fits: 0.20 m, cached, tests check); ``seed`` seeds OMPL."""
         started = time.perf_counter()
         patch = WallPatch() if patch is None else patch
+        cut_from = None
         if patch.radius is None:
             default = patch.angle == 0.0 and patch.height == WallPatch().height and self.arm == "bravo7_2020"  # its 0.20 m, measured
             patch = patch.with_radius(modelgen.CLEANING_RADIUS if default else self.largest_radius(patch))
+            cut_from = modelgen.CLEANING_RADIUS if patch.radius < modelgen.CLEANING_RADIUS else None
         stowed = np.asarray(arm_parameters(self.arm).stowed_pose)
         branch, arc = self.circle_branch(patch, patch.radius)
         circle = JointPath(branch.samples)
@@ -358,6 +414,7 @@ class Planner:
             planned_path_deviation_mm=1e3 * deviation,
             patch=patch,
             seed=seed,
+            radius_cut_from=cut_from,
         )
         return self._verify(plan, check_collisions=True)
 

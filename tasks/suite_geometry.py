@@ -68,7 +68,7 @@ def patch_option(patch, random_geometry, arm: str = "bravo7_2020") -> tuple[bool
         InvalidArgumentError: A malformed patch, or one where no such circle fits (the cause named).
     """
     draw = _random_geometry(random_geometry, patch, "wall patch")
-    if patch is None and arm == "bravo7_2020":
+    if patch is None and (draw or arm == "bravo7_2020"):  # drawn: a placeholder until the first episode draws one
         return draw, WallPatch(radius=modelgen.CLEANING_RADIUS)
     patch = WallPatch() if patch is None else patch  # another arm: the largest circle it reaches there
     if not isinstance(patch, WallPatch):

@@ -43,6 +43,8 @@ def format_summary(metrics: dict) -> str:
         lines.append(
             f"  fish              {metrics['fish_to_tcp_mm']:.1f} mm from the tcp, lifted {_signed(metrics['fish_lifted_mm'])} mm"
         )
+    for note in metrics.get("notes", []):
+        lines.append(f"  note              {note}")
     thesis = metrics.get("thesis")
     if thesis:
         if "thesis_end_error_mm" in thesis:

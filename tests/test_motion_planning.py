@@ -141,7 +141,8 @@ def test_reach_map_of_a_few_cells(monkeypatch, tmp_path):
     result = reach.reach_map(workers=1)
     assert result.margin.shape == (1, 3)  # x 0.05, 0.25, 0.45 at y 0
     assert np.isfinite(result.margin[0, 2]) and result.cause[0, 2] == -1  # 0.45 m in front: picked up
-    assert CAUSES[result.cause[0, 0]] == "collision"  # beside the base: the jaws get there through the base
+    # Beside the base no jaws-down pose reaches it ("collision" once: an IK solution turned over, jaws up).
+    assert CAUSES[result.cause[0, 0]] == "out of reach"
     summary = reach.summary_with_plots(result, tmp_path)
     assert summary["floor_area_m2"] == pytest.approx(0.04 * (np.isfinite(result.margin).sum()))
     assert [p["radius"] for p in summary["patches"]] == [0.2, None] and summary["patches"][1]["cause"] == "out of reach"

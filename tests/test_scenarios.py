@@ -127,7 +127,8 @@ def test_mk2_fish_pickup_plans_and_succeeds(mk2_planner):
     m = run(plan, RunConfig(current=_current(0.3), arm="bravo7_mk2")).metrics
     assert m["success"], m
     assert m["fish_lifted_mm"] > 100 and m["deepest_unintended_contact_mm"] == 0.0
-    assert m["joint_limit_excess_rad"] < 1e-3  # the pick holds q4 on its lower stop (0 rad)
+    assert m["joint_limit_excess_rad"] == 0.0  # the pick leans along the fish, off q4's 0 rad stop
+    assert plan.grasp_tilt != 0.0
 
 
 def test_mk2_cleans_the_largest_circle_it_reaches_and_refuses_the_2020_one(mk2_planner):
