@@ -18,6 +18,7 @@ import sys
 from bravo_sim import interrupts
 from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
+from bravo_sim.tasks import headless
 from bravo_sim.tasks.catalog import ARM_NAMES, DEFAULT_ARM, DRAG_MODEL_NAMES, SCENARIOS, validate_scenario
 from bravo_sim.tasks.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK
 
@@ -213,9 +214,6 @@ def _run(args: argparse.Namespace) -> int:
 
     _check_run_arguments(args)
     if args.video:
-        from bravo_sim.tasks.task_cli import headless_rendering
-
-        headless_rendering()
         import bravo_sim
         from bravo_sim.tasks.video import camera_id, check_video_path
 
@@ -331,6 +329,7 @@ def main(argv: list[str] | None = None) -> int:
 
         logging.basicConfig(level=logging.WARNING, format="bravo-sim: warning: %(message)s")
         args = build_parser().parse_args(argv)
+        headless.choose_gl_backend()  # before MuJoCo or dm_control is imported: no GLFW display error headless
         if args.command == "water":
             return commands.water(args)
         if args.command == "run":

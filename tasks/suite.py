@@ -21,13 +21,17 @@ tank and height, its circle the largest that fits); ``fish=``, ``patch=`` fix th
 
 from __future__ import annotations
 
-from dm_control.rl import control
-from dm_control.utils import containers
+from bravo_sim.tasks.headless import choose_gl_backend
 
-from bravo_sim.errors import BravoSimError
-from bravo_sim.tasks.suite_physics import Physics
-from bravo_sim.tasks.suite_cleaning import APPROACH_TIME, CIRCLE_TIME, TankCleaning  # noqa: F401 (the suite's API)
-from bravo_sim.tasks.suite_tasks import CONTROL_TIMESTEP, FishPickup, Reach, absorbing_return  # noqa: F401
+choose_gl_backend()  # before dm_control picks its renderer: EGL or OSMesa without a display, not GLFW's error
+
+from dm_control.rl import control  # noqa: E402 (after the backend is chosen)
+from dm_control.utils import containers  # noqa: E402
+
+from bravo_sim.errors import BravoSimError  # noqa: E402
+from bravo_sim.tasks.suite_physics import Physics  # noqa: E402
+from bravo_sim.tasks.suite_cleaning import APPROACH_TIME, CIRCLE_TIME, TankCleaning  # noqa: F401,E402 (the suite's API)
+from bravo_sim.tasks.suite_tasks import CONTROL_TIMESTEP, FishPickup, Reach, absorbing_return  # noqa: F401,E402
 
 DOMAIN = "bravo"
 """The suite's one domain name."""
@@ -109,12 +113,12 @@ def load(domain_name: str, task_name: str | None = None, task_kwargs: dict | Non
         task_name: One of :data:`TASKS`.
         task_kwargs: The task's options (``random``, ``time_limit``, ``water``,
             ``max_current`` [m/s], ``max_turbulence``, ``observe_current``,
-            ``observe_success``, ``raw_actions``; fish_pickup: ``fish``, tank_cleaning:
-            ``patch``, both: ``random_geometry``).
+            ``observe_success``, ``raw_actions``, ``arm``; fish_pickup: ``fish``, tank_cleaning:
+            ``patch``, both: ``random_geometry``). Also ``pixels`` (a camera name or id), which
+            adds the ``pixels`` observation through dm_control's pixels wrapper, with
+            ``pixel_size`` (height, width) [pixels] (default 240 x 320) and ``pixels_only``
+            (default False).
         environment_kwargs: For ``dm_control.rl.control.Environment`` (e.g. ``flat_observation``).
-            ``pixels`` (a camera name or id) adds the ``pixels`` observation through
-            dm_control's pixels wrapper, ``pixel_size`` (height, width) [pixels] (default
-            240 x 320), ``pixels_only`` (default False).
         visualize_reward: Colour the arm and the target by the reward in rendered frames.
 
     Raises:

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
 
 from bravo_sim.errors import InvalidArgumentError
@@ -43,13 +42,6 @@ def add_parser(sub, seed_type, path_type) -> argparse.ArgumentParser:
     return task
 
 
-def headless_rendering() -> None:
-    """Render through EGL when there is no display and no ``MUJOCO_GL`` choice (call before
-    MuJoCo is imported)."""
-    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
-        os.environ["MUJOCO_GL"] = "egl"
-
-
 def _check(args: argparse.Namespace) -> None:
     if args.task not in TASK_NAMES:
         raise InvalidArgumentError(f"unknown task {args.task!r}; valid: {', '.join(TASK_NAMES)}")
@@ -64,8 +56,6 @@ def _check(args: argparse.Namespace) -> None:
 def main(args: argparse.Namespace) -> int:
     """Run ``bravo-sim task``; returns the exit code (0)."""
     _check(args)
-    if args.video:
-        headless_rendering()
     import bravo_sim
     from bravo_sim.tasks import expert, video
 

@@ -178,3 +178,12 @@ def test_load_takes_the_task_name_alone_and_rejects_unknown_names_as_value_error
         suite.load("cartpole", "swing_up")
     with pytest.raises(suite.UnknownTaskError):
         suite.load("swim")
+
+
+def test_load_s_docstring_puts_the_pixel_options_under_task_kwargs():
+    """``pixels``, ``pixel_size`` and ``pixels_only`` are taken from task_kwargs only (issue 13, 10a)."""
+    doc = suite.load.__doc__
+    task_part = doc[doc.index("task_kwargs:"): doc.index("environment_kwargs:")]
+    environment_part = doc[doc.index("environment_kwargs:"): doc.index("visualize_reward:")]
+    assert all(name in task_part for name in ("``pixels``", "``pixel_size``", "``pixels_only``"))
+    assert "pixel" not in environment_part
