@@ -101,6 +101,16 @@ TIMESTEP = 0.002
 """[s] Simulation step [A]. With the Euler integrator (below) the arm was stable at 2 and 4 ms
 in a 1 m/s current under random full-range torques (benchmarks/integrator_check.py)."""
 
+FINGER_STOP_SOLREF = (2 * TIMESTEP, 1.0)
+"""[s], [-] The fingers' stops (0 and 0.5 rad): time constant at MuJoCo's floor of two steps,
+critically damped. The push rod's ends are hard stops; with MuJoCo's default (0.02 s, and
+impedance 0.9-0.95) a finger pressed against the floor or the wall by the arm went 0.22 rad past
+them under random actions, the limit as soft as the contact that pushed it."""
+FINGER_STOP_SOLIMP = (0.9999, 0.9999, 0.001)
+"""[-, -, rad] ... and impedance near 1 from the stop on: the stops hold to 0.03 rad (measured
+worst 0.026 rad over random-action episodes in which the arm crushes a finger into the floor with
+~600 N m at the finger's joint; what remains is the two-step time constant)."""
+
 INTEGRATOR = "Euler"
 """[A] MuJoCo's semi-implicit Euler, not implicitfast. implicitfast differentiates the
 ellipsoid fluid forces every step and halves the step rate (10.6k vs 18-25k steps/s here);
@@ -428,7 +438,8 @@ def arm_xml(drag: str = "ellipsoid", arm: str | ArmParameters | None = None) -> 
         '        <geom type="sphere" size="0.001" group="5" contype="0" conaffinity="0" density="0" fluidshape="ellipsoid" fluidcoef="0 0 0 0 0"/>',
         "      </default>",
         '      <default class="finger">',
-        f'        <joint range="{vec(p.JAW_RANGE)}" armature="0.001" damping="0.05"/>',
+        f'        <joint range="{vec(p.JAW_RANGE)}" armature="0.001" damping="0.05" '
+        f'solreflimit="{fmt(FINGER_STOP_SOLREF[0])} {fmt(FINGER_STOP_SOLREF[1])}" solimplimit="{vec(FINGER_STOP_SOLIMP)}"/>',
         '        <geom type="capsule" group="3" density="0" condim="4" friction="1.5 0.02 0.001" rgba="0.8 0.4 0.1 0.4"/>',
         "      </default>",
         "    </default>",

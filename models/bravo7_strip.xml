@@ -26,7 +26,7 @@
         <geom type="sphere" size="0.001" group="5" contype="0" conaffinity="0" density="0" fluidshape="ellipsoid" fluidcoef="0 0 0 0 0"/>
       </default>
       <default class="finger">
-        <joint range="0 0.5" armature="0.001" damping="0.05"/>
+        <joint range="0 0.5" armature="0.001" damping="0.05" solreflimit="0.004 1" solimplimit="0.9999 0.9999 0.001"/>
         <geom type="capsule" group="3" density="0" condim="4" friction="1.5 0.02 0.001" rgba="0.8 0.4 0.1 0.4"/>
       </default>
     </default>
