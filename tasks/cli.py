@@ -18,6 +18,7 @@ import sys
 from bravo_sim import interrupts
 from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
+from bravo_sim.tasks import headless
 from bravo_sim.tasks.catalog import ARM_NAMES, DEFAULT_ARM, DRAG_MODEL_NAMES, SCENARIOS, validate_scenario
 from bravo_sim.tasks.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK
 
@@ -216,9 +217,6 @@ def _run(args: argparse.Namespace) -> int:
 
     _check_run_arguments(args)
     if args.video:
-        from bravo_sim.tasks.task_cli import headless_rendering
-
-        headless_rendering()
         import bravo_sim
         from bravo_sim.tasks.video import camera_id, check_video_path
 
@@ -281,6 +279,8 @@ def _simulate(args, pending, plot_dir) -> int:
     stem = pending.path.stem if pending is not None else unique_stem(args.scenario)
     print(f"bravo-sim: {args.scenario} planned and checked in {1e3 * (plan.planning_time_s + plan.verification_time_s):.0f} ms; simulating "
           f"{plan.trajectory.duration:.1f} s", file=sys.stderr, flush=True)
+    for note in plan.choices().get("notes", []):
+        print(f"bravo-sim: note: {note}", file=sys.stderr, flush=True)
     recorder = progress = on_tick = None
     if args.video:
         from bravo_sim.tasks.progress import Progress
@@ -362,6 +362,7 @@ def main(argv: list[str] | None = None) -> int:
 
         logging.basicConfig(level=logging.WARNING, format="bravo-sim: warning: %(message)s")
         args = build_parser().parse_args(argv)
+        headless.choose_gl_backend()  # before MuJoCo or dm_control is imported: no GLFW display error headless
         if args.command == "water":
             return commands.water(args)
         if args.command == "run":
