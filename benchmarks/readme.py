@@ -1,9 +1,9 @@
-"""The README's measured figures, generated from the measurements themselves so that they
-cannot drift: each block between ``<!-- generated: NAME (python -m benchmarks.readme) -->``
+"""The READMEs' measured figures (README.md, models/README.md), generated from the
+measurements themselves so that they cannot drift: each block between ``<!-- generated: NAME (python -m benchmarks.readme) -->``
 and ``<!-- end: NAME -->`` is what BLOCKS[NAME] prints. ``tests/test_docs.py`` regenerates
 every block and compares (marked slow: a few minutes on 2 cores).
 
-    python -m benchmarks.readme            # rewrite the blocks in README.md
+    python -m benchmarks.readme [NAME ...]  # rewrite the blocks (default all)
     python -m benchmarks.readme --check    # exit 1 and name the blocks that differ
 """
 
@@ -39,8 +39,46 @@ def reach_block() -> str:
     )
 
 
-BLOCKS: dict[str, Callable[[], str]] = {"results": results_block, "reach": reach_block}
-"""Block name -> what generates it."""
+ARM_TABLE_CURRENTS = (0.3, 1.0)
+"""[m/s] The currents of models/README.md section 9.6's table (the case studies' and the thesis')."""
+
+
+def arms_block() -> str:
+    """models/README.md section 9.6: both case studies on both arms, both drag models, the
+    exact and nominal controller models, idc, current along world +y."""
+    import bravo_sim
+    from bravo_sim.tasks.runner import RunConfig, run
+    from bravo_sim.tasks.scenarios import Planner
+
+    label = {"bravo7_2020": "2020", "bravo7_mk2": "MKII"}
+    planners = {arm: Planner(arm=arm) for arm in label}
+    lines = ["| scenario | controller model | arm | drag | " + " | ".join(f"{v:g} m/s" for v in ARM_TABLE_CURRENTS) + " |",
+             "|---|---|---|---|" + "---|" * len(ARM_TABLE_CURRENTS)]
+    for scenario in ("fish_pickup", "tank_cleaning"):
+        for model in ("exact", "nominal"):
+            for arm, name in label.items():
+                plan = planners[arm].plan(scenario)
+                if plan.patch is not None and arm != "bravo7_2020":
+                    name += f" ({plan.patch.radius:.2f} m)"
+                for drag in ("ellipsoid", "strip"):
+                    cells = []
+                    for speed in ARM_TABLE_CURRENTS:
+                        config = RunConfig(current=tuple(float(v) for v in bravo_sim.current_velocity(speed)),
+                                           controller_model=model, drag_model=drag, arm=arm)
+                        m = run(plan, config).metrics
+                        cells.append(f"{m['max_tcp_error_mm']:.3g} / {m['rms_tcp_error_mm']:.3g} {m['status']}")
+                    lines.append(f"| {scenario} | {model} | {name} | {drag} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+MODELS_README = README.parent / "models" / "README.md"
+
+BLOCKS: dict[str, tuple[Path, Callable[[], str]]] = {
+    "results": (README, results_block),
+    "reach": (README, reach_block),
+    "arms": (MODELS_README, arms_block),
+}
+"""Block name -> (the file it is in, what generates it)."""
 
 
 def _pattern(name: str) -> re.Pattern:
@@ -55,7 +93,7 @@ def current(text: str, name: str) -> str:
     """
     match = _pattern(name).search(text)
     if match is None:
-        raise KeyError(f"README has no generated block {name!r}")
+        raise KeyError(f"no generated block {name!r} in this text")
     return match.group(2)
 
 
@@ -73,18 +111,18 @@ def main() -> int:
     unknown = sorted(set(args.blocks) - set(BLOCKS))
     if unknown:
         parser.error(f"unknown block(s) {', '.join(unknown)}; valid: {', '.join(BLOCKS)}")
-    text = README.read_text()
     stale = []
     for name in args.blocks or BLOCKS:
-        block = BLOCKS[name]()
+        path, generate = BLOCKS[name]
+        text, block = path.read_text(), generate()
         if block != current(text, name):
             stale.append(name)
-            text = replace(text, name, block)
+            if not args.check:
+                path.write_text(replace(text, name, block))
     if args.check:
         if stale:
             print("out of date: " + ", ".join(stale), file=sys.stderr)
         return 1 if stale else 0
-    README.write_text(text)
     print("rewritten: " + (", ".join(stale) or "nothing (all current)"))
     return 0
 

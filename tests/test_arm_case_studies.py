@@ -116,6 +116,7 @@ def test_an_asked_radius_is_not_a_cut(planners):
     assert plan.radius_cut_from is None and "radius_cut_from_m" not in plan.choices()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["bravo7_mk2", "bravo7_mk2_ft"])
 def test_the_suite_draws_a_patch_each_episode_for_every_arm(arm):
     from bravo_sim.tasks import suite, suite_geometry

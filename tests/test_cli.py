@@ -45,6 +45,7 @@ REQUIRED_KEYS = {
 }
 
 
+@pytest.mark.slow
 def test_run_prints_a_summary_and_json_with_the_required_keys(capsys, tmp_path):
     log = tmp_path / "cleaning.mcap"
     code = cli.main(["run", "tank_cleaning", "--current", "0.4", "--current-direction", "1", "1", "0",

@@ -67,6 +67,7 @@ def _cli(*argv):
     return subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", *argv], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_cli_exit_code_3_and_valid_json_for_a_diverged_run(tmp_path):
     result = subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", "run", "fish_pickup", "--current", "150",
                              "--log", "run.mcap", "--json"], capture_output=True, text=True, cwd=tmp_path)

@@ -24,6 +24,7 @@ def logged(tmp_path_factory):
     return first
 
 
+@pytest.mark.slow
 def test_the_log_docs_list_every_topic_and_every_json_field(logged):
     docs = (ROOT / "docs" / "logs.md").read_text()
     documented = set(re.findall(r"^\| `(/[a-z_/]+)` \|", docs, re.M))
@@ -37,9 +38,10 @@ def test_the_log_docs_list_every_topic_and_every_json_field(logged):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["results", "reach"])
+@pytest.mark.parametrize("name", ["results", "reach", "arms"])
 def test_the_readmes_generated_figures_are_current(name):
     from benchmarks import readme
 
-    assert readme.BLOCKS[name]() == readme.current(readme.README.read_text(), name), (
-        f"README block {name!r} is out of date: run python -m benchmarks.readme {name}")
+    path, generate = readme.BLOCKS[name]
+    assert generate() == readme.current(path.read_text(), name), (
+        f"{path.name} block {name!r} is out of date: run python -m benchmarks.readme {name}")

@@ -148,6 +148,7 @@ def test_wrist_roll_inertia_grows_by_the_added_mass_hand_calculation(arm, rng):
     assert growth == pytest.approx(expected, rel=1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ARMS_UNDER_TEST)
 def test_torque_limits_hold_the_dry_arm_everywhere(arm, rng):
     limits = np.asarray(arm_parameters(arm).torque_limits())

@@ -27,6 +27,7 @@ def test_every_example_is_in_the_examples_readme_and_tested():
             assert f'"{path.name}"' in tested, f"{path.name} has no test"
 
 
+@pytest.mark.slow
 def test_run_case_study_writes_its_log(tmp_path):
     result = _example("run_case_study.py", "--scenario", "tank_cleaning", "--log", "run.mcap", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
@@ -40,6 +41,7 @@ def test_own_controller_reaches_its_goal(tmp_path):
     assert error_mrad < 1.0  # from 100 mrad off
 
 
+@pytest.mark.slow
 def test_suite_policy_loop_expert_beats_random(tmp_path):
     result = _example("suite_policy_loop.py", "--task", "reach", cwd=tmp_path)
     assert result.returncode == 0, result.stderr

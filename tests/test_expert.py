@@ -27,6 +27,7 @@ def _episode(task, policy, seed, **kwargs):
     return suite.absorbing_return(total, n, limit, env.task.success), env.task.success, step.discount
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("task", suite.TASKS)
 def test_the_expert_solves_each_task_through_observations_and_actions_only(task):
     policy = expert.Expert(task)
@@ -43,6 +44,7 @@ def test_the_expert_solves_each_task_through_observations_and_actions_only(task)
     assert not zero_success and zero_return < 0.1 * ret
 
 
+@pytest.mark.slow
 def test_a_dry_controller_that_misses_the_5_mm_earns_far_less_than_the_expert():
     # Before: a dry controller never within 5 mm scored 98 % of the expert's return.
     expert_return, ok, _ = _episode("tank_cleaning", expert.Expert("tank_cleaning"), 4)
@@ -50,6 +52,7 @@ def test_a_dry_controller_that_misses_the_5_mm_earns_far_less_than_the_expert():
     assert ok and not dry_ok and dry_return < 0.4 * expert_return
 
 
+@pytest.mark.slow
 def test_hovering_over_the_fish_without_closing_earns_far_less_than_the_pickup():
     # Before: hovering without a grasp earned 71 % of the expert's return.
     pickup = expert.Expert("fish_pickup")
@@ -68,6 +71,7 @@ def _cli(*args):
     return subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_task_command_reports_returns_and_success_as_json():
     out = _cli("task", "reach", "--policy", "expert", "--episodes", "2", "--seed", "5", "--json")
     assert out.returncode == 0, out.stderr
@@ -86,12 +90,14 @@ def test_task_command_reports_returns_and_success_as_json():
     (("task", "reach", "--video", "/tmp/v.mp4", "--camera", "moon"), "unknown camera 'moon'; valid: tank_view"),
     (("run", "fish_pickup", "--camera", "side"), "--camera chooses the video's camera: add --video PATH"),
 ])
+@pytest.mark.slow
 def test_task_and_video_bad_input_exits_2_with_one_line(args, message):
     out = _cli(*args)
     assert out.returncode == 2 and message in out.stderr and len(out.stderr.strip().splitlines()) == 1, out.stderr
     assert out.stdout == ""
 
 
+@pytest.mark.slow
 def test_task_command_reports_each_episodes_geometry_and_fixes_it_on_request():
     out = _cli("task", "fish_pickup", "--policy", "zero", "--episodes", "1", "--fixed-geometry", "--json")
     assert out.returncode == 0, out.stderr
@@ -109,6 +115,7 @@ def test_task_names_spelled_out_for_the_cli_match_the_suite():
     assert task_cli.TASK_NAMES == suite.TASKS
 
 
+@pytest.mark.slow
 def test_an_episode_video_is_h264_at_real_time_with_frames_that_are_not_blank(tmp_path):
     path = tmp_path / "reach.mp4"
     env = suite.load("reach", task_kwargs={"random": 0})
@@ -148,6 +155,7 @@ def test_run_video_renders_the_runners_ticks(tmp_path):
     assert "current 0.30 m/s" in video.caption(0.0, np.array([0, 0.3, 0]), "descend", 1e-3)
 
 
+@pytest.mark.slow
 def test_bravo_sim_run_video_goes_through_the_runners_on_tick(tmp_path, monkeypatch, capsys):
     from bravo_sim.tasks import cli, progress
 
@@ -165,6 +173,7 @@ def test_bravo_sim_run_video_goes_through_the_runners_on_tick(tmp_path, monkeypa
     assert not np.array_equal(frames[0], frames[len(frames) // 2])  # the arm moved
 
 
+@pytest.mark.slow
 def test_the_expert_plans_a_fixed_fish_or_patch_it_reads_from_the_observation():
     ret, success, _ = _episode("fish_pickup", expert.Expert("fish_pickup"), 0, fish=(0.35, 0.1, 1.0), max_current=0.0)
     assert success

@@ -15,6 +15,7 @@ def _headless_env(**extra) -> dict:
     return {**env, **extra}
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display variables are Linux's")
 def test_a_headless_task_run_prints_no_display_error():
     bravo_sim_cli = os.path.join(os.path.dirname(sys.executable), "bravo-sim")
@@ -24,6 +25,7 @@ def test_a_headless_task_run_prints_no_display_error():
     assert "GLFW" not in result.stderr and "DISPLAY" not in result.stderr, result.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the display variables are Linux's")
 @pytest.mark.parametrize("preset, expected", [(None, "egl"), ("osmesa", "osmesa"), ("", "")])
 def test_importing_the_suite_chooses_a_backend_but_never_overrides_the_user_s(preset, expected):

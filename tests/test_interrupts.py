@@ -50,6 +50,7 @@ sys.exit(bravo_sim.tasks.cli.main(sys.argv[1:]))
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_mid_run_leaves_a_finished_log_marked_interrupted(tmp_path, signum, code):
     proc = subprocess.run(

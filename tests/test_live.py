@@ -34,6 +34,7 @@ def _messages(ws, channels, until):
             got.append((channels[subscription], nanos, frame[13:]))
 
 
+@pytest.mark.slow
 def test_a_client_gets_the_log_topics_the_scene_and_the_states_transforms():
     model = bravo_sim.load_model(current=bravo_sim.current_velocity(0.3))
     index = bravo_sim.ArmIndex.of(model)
@@ -104,6 +105,7 @@ def test_bad_speed_and_missing_sdk_are_clear_errors(monkeypatch):
         LiveView(model, port=0)
 
 
+@pytest.mark.slow
 def test_a_run_streams_live_paced_and_still_logs(tmp_path):
     import threading
 

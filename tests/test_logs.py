@@ -107,6 +107,7 @@ def test_log_is_finalized_after_an_error(pickup, tmp_path, monkeypatch):
     assert messages["/metrics"][0][1]["success"] is False
 
 
+@pytest.mark.slow
 def test_plots_from_a_run_and_from_its_log(pickup, tmp_path):
     result = run(pickup, RunConfig(), tmp_path / "run.mcap")
     from_run = Series.from_recording(result.recording, result.metrics)
@@ -126,6 +127,7 @@ def test_plots_from_a_run_and_from_its_log(pickup, tmp_path):
         assert p.stat().st_mode & 0o044 == 0o044  # readable by others, as any file the user makes
 
 
+@pytest.mark.slow
 def test_plot_data_from_a_log_are_the_plans_phases_tolerances_and_torque_ratios(pickup, tmp_path):
     result = run(pickup, RunConfig(current=(0.0, 0.3, 0.0)), tmp_path / "run.mcap")
     series = Series.from_log(result.log_path)
@@ -235,6 +237,7 @@ def test_plots_of_a_bad_file_get_one_clear_line(cleaning_log, tmp_path, kind):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_plots_take_the_scenario_from_the_log_not_its_name(cleaning_log, tmp_path):
     from bravo_sim.tasks.plots import log_scenario
 

@@ -22,6 +22,7 @@ def mujoco_warnings():
     mujoco.set_mju_user_warning(previous)
 
 
+@pytest.mark.slow
 def test_committed_models_are_generated_from_the_parameters():
     for name, text in modelgen.generated_models().items():
         assert (modelgen.MODELS_DIR / name).read_text() == text, f"{name} is stale: python -m bravo_sim.modelgen"
@@ -104,6 +105,7 @@ FISH_POSITION = np.array([*modelgen.FISH_POSITION, modelgen.FLOOR_Z + modelgen.F
 DOWN_ACROSS = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("arm", ["bravo7_2020", "bravo7_mk2"])
 def test_both_case_study_sites_are_within_reach(arm):
     q, residual = solve_tcp(FISH_POSITION, rotation=DOWN_ACROSS, arm=arm)

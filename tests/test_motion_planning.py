@@ -97,6 +97,7 @@ def test_random_fish_are_picked_up_at_0_3_m_s_exact_and_nominal_robust(planner, 
         assert m["deepest_unintended_contact_mm"] == 0.0 and m["fish_lifted_mm"] > 100
 
 
+@pytest.mark.slow
 def test_a_fish_out_of_reach_says_why(planner):
     with pytest.raises(BranchSearchError, match="out of reach") as info:
         planner.plan("fish_pickup", fish=FishPose(0.05, 0.1, 0.0))

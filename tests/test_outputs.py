@@ -102,6 +102,7 @@ def test_cli_checks_outputs_before_simulating(tmp_path, argv, message):
     assert not list(tmp_path.rglob("*.partial"))
 
 
+@pytest.mark.slow
 def test_parallel_runs_started_together_write_separate_readable_logs(tmp_path):
     argv = [sys.executable, "-m", "bravo_sim.tasks.cli", "run", "tank_cleaning", "--json"]
     env = {**os.environ, "PYTHONPATH": ROOT}

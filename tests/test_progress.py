@@ -3,6 +3,7 @@
 import io
 
 import numpy as np
+import pytest
 
 from bravo_sim.tasks import reach
 from bravo_sim.tasks.progress import Progress
@@ -28,6 +29,7 @@ def test_plain_progress_lines_are_rate_limited():
     assert "1000/1000 runs" in stream.getvalue()
 
 
+@pytest.mark.slow
 def test_reach_map_progress_adds_up_and_chunking_changes_nothing(monkeypatch):
     monkeypatch.setattr(reach, "FLOOR_BOX", ((0.25, 0.45), (-0.1, 0.1)))
     monkeypatch.setattr(reach, "FLOOR_SPACING", 0.1)

@@ -59,6 +59,7 @@ def _physics(metrics):
     return {k: v for k, v in metrics.items() if k not in WALL_CLOCK_KEYS}
 
 
+@pytest.mark.slow
 def test_same_seed_same_run_bit_for_bit_other_seed_other_run(cleaning, tmp_path):
     first = run(cleaning, RunConfig(seed=11, **NOISY), tmp_path / "a.mcap")
     again = run(cleaning, RunConfig(seed=11, **NOISY), tmp_path / "b.mcap")

@@ -84,6 +84,7 @@ def test_task_conforms_to_spec(domain, task):
         _validate(time_step, observation_spec, benchmark)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("domain, task", DOMAINS_AND_TASKS)
 def test_environment_is_deterministic(domain, task):
     for a, b in zip(make_trajectory(domain, task, 0), make_trajectory(domain, task, 0)):
@@ -138,6 +139,7 @@ def test_observation_arrays_dont_share_memory(domain, task):
 SELDOM_CHANGED = {"fish_contacts"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("domain, task", DOMAINS_AND_TASKS)
 def test_observations_dont_contain_constant_elements(domain, task):
     env = suite.load(domain, task, task_kwargs={"observe_current": True})

@@ -145,6 +145,7 @@ def test_the_fish_is_drawn_from_the_task_random_only_reachable_and_placed_where_
     assert poses[5][0] != geometry.FishPose()
 
 
+@pytest.mark.slow
 def test_the_patch_is_drawn_from_the_task_random_drawn_on_the_wall_and_the_circle_follows_it():
     patches = {}
     for seed, global_seed in ((5, 1), (5, 2), (6, 1), (7, 1)):
@@ -227,6 +228,7 @@ def test_rendering_is_cheap_one_shadow_and_a_small_map():
     assert sum(bool(model.light_castshadow[i]) for i in range(model.nlight)) <= 1
 
 
+@pytest.mark.slow
 def test_the_time_limits_fit_the_plans_of_drawn_fish_and_patches():
     # The pickup's plan must lift the fish (and hold it 0.5 s) and the approach must reach the
     # circle before the target starts round it, for whatever the task draws.

@@ -64,6 +64,7 @@ def test_bad_grids_are_refused(grid, message):
 SMALL = {"scenario": "tank_cleaning", "current": 0.4, "controller": ["idc", "robust"], "turbulence": 0.2, "seed": [0, 1]}
 
 
+@pytest.mark.slow
 def test_worker_count_and_backend_change_nothing_but_time(tmp_path, monkeypatch):
     specs = expand(SMALL)
     one = run_sweep(SMALL, specs, SweepOptions(out=tmp_path / "one", workers=1))
@@ -147,6 +148,7 @@ def test_bad_sweep_input_gets_one_line_and_exit_2(tmp_path, setup, argv, message
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_a_directory_of_another_grid_is_refused_unless_forced(tmp_path):
     first = {"scenario": "tank_cleaning", "current": 0.0}
     run_sweep(first, expand(first), SweepOptions(out=tmp_path))
@@ -176,6 +178,7 @@ def test_summary_counts_against_hand_counts():
     assert group["worst_torque_ratio"] == 0.5 and group["diverged"] == 1
 
 
+@pytest.mark.slow
 def test_sigterm_mid_sweep_keeps_every_finished_run_and_reports_them(tmp_path):
     argv = [sys.executable, "-m", "bravo_sim.tasks.cli", "sweep", "--scenario", "tank_cleaning", "--current", "0.3",
             "--seed", *map(str, range(8)), "--turbulence", "0.1", "--workers", "1", "--out", str(tmp_path)]
@@ -208,6 +211,7 @@ def test_logs_on_request_are_named_by_run_id(tmp_path):
     assert read_metadata(log)["run_id"] == spec.run_id
 
 
+@pytest.mark.slow
 def test_random_geometry_in_a_grid_is_the_run_command_s_draw_for_each_seed():
     from bravo_sim.tasks.placement import random_fish, random_patch
 

@@ -3,6 +3,8 @@ whatever its direction, seeds that draw nothing are one run, and the runs left k
 
 import dataclasses
 
+import pytest
+
 from bravo_sim.tasks.metrics import WALL_CLOCK_KEYS
 from bravo_sim.tasks.sweep import make_plans, run_one
 from bravo_sim.tasks.sweep_grid import expand
@@ -77,6 +79,7 @@ def test_random_geometry_is_said_but_is_not_part_of_the_run():
     assert "random_geometry" not in drawn.parameters()  # nor in the log's metadata
 
 
+@pytest.mark.slow
 def test_the_runs_that_collapse_are_identical():
     """What the collapses rest on: in still water the direction, the turbulence and the seed
     change nothing, and without turbulence or noise the seed changes nothing."""

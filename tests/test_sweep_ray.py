@@ -146,6 +146,7 @@ def _gcs_servers_running() -> bool:
         ("", "--address must not be empty; it takes auto, local, HOST:PORT or ray://HOST:PORT"),
     ],
 )
+@pytest.mark.slow
 def test_a_bad_address_is_one_line_exit_2_and_writes_nothing(ray_env, tmp_path, address, message):
     if address == "auto" and _gcs_servers_running():
         pytest.skip("a Ray cluster runs on this machine: `auto` would find it")
@@ -156,6 +157,7 @@ def test_a_bad_address_is_one_line_exit_2_and_writes_nothing(ray_env, tmp_path, 
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow
 def test_an_address_that_does_not_answer_is_refused_in_bounded_time(ray_env, monkeypatch):
     from bravo_sim.tasks.sweep_ray import RayAddressError, probe
 
