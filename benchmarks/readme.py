@@ -66,7 +66,7 @@ def arms_block() -> str:
                         config = RunConfig(current=tuple(float(v) for v in bravo_sim.current_velocity(speed)),
                                            controller_model=model, drag_model=drag, arm=arm)
                         m = run(plan, config).metrics
-                        cells.append(f"{m['max_tcp_error_mm']:.3g} / {m['rms_tcp_error_mm']:.3g} {m['status']}")
+                        cells.append(f"{m['max_tcp_error_mm']:#.3g} / {m['rms_tcp_error_mm']:#.3g} {m['status']}")
                     lines.append(f"| {scenario} | {model} | {name} | {drag} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
