@@ -36,6 +36,17 @@ class OutputPathError(BravoSimError):
     """An output (log, plots) cannot be written where asked; found before simulating."""
 
 
+class OutputWriteError(BravoSimError):
+    """An output could not be written once its writing began (no space left on the device,
+    an I/O error): nothing partial of it is left. The message names the path and the cause.
+
+    Attributes:
+        result: What the run had done, if it was a run's output (set by the runner).
+    """
+
+    result = None
+
+
 class LogReadError(BravoSimError):
     """A file is not a readable bravo-sim log (empty, truncated, not MCAP, not ours)."""
 

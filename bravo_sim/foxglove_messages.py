@@ -14,6 +14,7 @@ latest message of each topic, which would drop the static transforms after the f
 
 from __future__ import annotations
 
+import math
 from functools import cache
 
 import mujoco
@@ -142,6 +143,12 @@ def static_transforms(model: mujoco.MjModel, time: float = 0.0) -> FrameTransfor
     return msg
 
 
+def _rows(values: np.ndarray) -> np.ndarray:
+    """``values`` as (ticks, everything else): ``reshape(n, -1)`` cannot infer the width of
+    no ticks (a run that diverged before its first tick)."""
+    return values.reshape(len(values), math.prod(values.shape[1:]))
+
+
 _VECTOR = {"x": F64, "y": F64, "z": F64}
 _QUATERNION = {"x": F64, "y": F64, "z": F64, "w": F64}
 
@@ -187,7 +194,6 @@ class TickEncoder:
         """
         nanos = [time_ns(t) for t in rec.time.tolist()]
         stamps = [stamp_bytes(t) for t in nanos]
-        n = len(nanos)
         moving = self.moving
         tf = np.concatenate([rec.body_pos[:, moving], rec.body_quat[:, moving][..., _XYZW]], axis=2)
         tool = np.hstack([rec.tcp_pos, rec.tcp_quat[:, _XYZW]])
@@ -196,11 +202,11 @@ class TickEncoder:
         tcp_error = 1e3 * np.linalg.norm(rec.tcp_pos - rec.tcp_ref_pos, axis=1)
         speed = np.linalg.norm(rec.current, axis=1)
         return nanos, [
-            ("/tf", self._tf.encode(stamps, tf.reshape(n, -1))),
+            ("/tf", self._tf.encode(stamps, _rows(tf))),
             ("/tool/actual", self._pose.encode(stamps, tool)),
             ("/tool/desired", self._pose.encode(stamps, tool_ref)),
-            ("/joints/actual", self._joints.encode(stamps, np.stack([q, qd, tau], axis=2).reshape(n, -1))),
-            ("/joints/desired", self._joints.encode(stamps, np.stack([rec.q_ref, rec.qd_ref, rec.tau_cmd], axis=2).reshape(n, -1))),
+            ("/joints/actual", self._joints.encode(stamps, _rows(np.stack([q, qd, tau], axis=2)))),
+            ("/joints/desired", self._joints.encode(stamps, _rows(np.stack([rec.q_ref, rec.qd_ref, rec.tau_cmd], axis=2)))),
             ("/tracking_error", self._tracking.encode(np.column_stack([tcp_error, rec.q_ref - q]))),
             ("/hydro", self._hydro.encode(np.hstack([rec.drag, rec.buoyancy, rec.added_mass]))),
             ("/current", self._current.encode(np.column_stack([rec.current, speed]))),

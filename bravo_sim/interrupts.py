@@ -87,3 +87,24 @@ def deferred() -> Iterator[None]:
                 handler(signum, None)
             elif handler == signal.SIG_DFL:
                 signal.raise_signal(signum)
+
+
+@contextlib.contextmanager
+def held() -> Iterator[list[int]]:
+    """Hold SIGINT and SIGTERM for good while a process whose outcome is decided reports it
+    (a run that has ended writes its plots, summary and JSON): the block runs to its end, and
+    the signals received in it (the list yielded) do not act, so that the exit code, the
+    output and the log agree on how the run ended. Off the main thread this does nothing.
+    """
+    received: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield received
+        return
+    previous = {signum: signal.getsignal(signum) for signum in HANDLED}
+    for signum in HANDLED:
+        signal.signal(signum, lambda s, f: received.append(s))
+    try:
+        yield received
+    finally:
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)

@@ -37,15 +37,17 @@ written. Writing goes through foxglove-sdk's MCAP writer (Rust) and the batch en
 from __future__ import annotations
 
 import bisect
+import contextlib
 import json
+import logging
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import mujoco
 
 from bravo_sim import interrupts
-from bravo_sim.errors import LogReadError
+from bravo_sim.errors import LogReadError, OutputWriteError
 from bravo_sim.foxglove_messages import (  # noqa: F401 (the topics, frames and scene stay importable here)
     JSON_TOPICS,
     PROTOBUF_TOPICS,
@@ -58,7 +60,7 @@ from bravo_sim.foxglove_messages import (  # noqa: F401 (the topics, frames and 
     scene_update,
     time_ns,
 )
-from bravo_sim.outputs import PendingFile
+from bravo_sim.outputs import PendingFile, describe
 from bravo_sim.recording import Recording
 from bravo_sim.wire_templates import json_bytes
 
@@ -69,16 +71,59 @@ def event_order(events: list[tuple[float, str]]) -> list[tuple[int, str]]:
     return sorted(((time_ns(t), text) for t, text in events), key=lambda e: e[0])
 
 
-def _log_ticks(logs: list, payloads: list[list[bytes]], nanos: list[int], first: int, stop: int) -> None:
-    """Ticks ``first`` to ``stop``, each tick's topics in :meth:`TickEncoder.ticks` order."""
+def _log_ticks(logs: list, payloads: list[list[bytes]], nanos: list[int], first: int, stop: int, stream: _GuardedStream) -> None:
+    """Ticks ``first`` to ``stop``, each tick's topics in :meth:`TickEncoder.ticks` order;
+    none once a write has failed (the writer would refuse each message, one warning apiece)."""
     for k in range(first, stop):
+        if stream.error is not None:
+            return
         t = nanos[k]
         for log, payload in zip(logs, payloads):
             log(payload[k], t)
 
 
+class _GuardedStream:
+    """The log's file as the MCAP writer sees it, keeping the first OSError of a write: the
+    writer itself reports only that "a write method failed", not why (no space left...)."""
+
+    def __init__(self, stream):
+        self.stream = stream
+        self.error: OSError | None = None
+
+    def write(self, data) -> int:
+        try:
+            return self.stream.write(data)
+        except OSError as exc:
+            if self.error is None:
+                self.error = exc
+            raise
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
+
+
+WRITER_LOGGER = "foxglove.log_sink_set"
+"""The logger foxglove-sdk 0.30 warns on for each message it could not write."""
+
+
+@contextlib.contextmanager
+def _quiet_after_failure(stream: _GuardedStream) -> Iterator[None]:
+    """Drop the writer's per-message warnings once a write has failed: the failure is
+    reported once, as an :class:`OutputWriteError`, not as thousands of warnings."""
+
+    def keep(record: logging.LogRecord) -> bool:
+        return stream.error is None
+
+    logger = logging.getLogger(WRITER_LOGGER)
+    logger.addFilter(keep)
+    try:
+        yield
+    finally:
+        logger.removeFilter(keep)
+
+
 def _write_stream(
-    stream,
+    stream: _GuardedStream,
     model: mujoco.MjModel,
     recording: Recording,
     metrics: dict | None = None,
@@ -121,16 +166,18 @@ def _write_stream(
         for t, text in events[early:]:
             # The ticks up to the event's time go first: at equal times, ticks before events.
             stop = bisect.bisect_right(nanos, t, lo=first)
-            _log_ticks(logs, payloads, nanos, first, stop)
+            _log_ticks(logs, payloads, nanos, first, stop, stream)
             log_event(TickEncoder.event(text), t)
             first = stop
-        _log_ticks(logs, payloads, nanos, first, len(nanos))
+        _log_ticks(logs, payloads, nanos, first, len(nanos), stream)
         last = max(time_ns(end), events[-1][0]) if events else time_ns(end)
         channels["/metrics"].log(metrics_payload, log_time=last)
     finally:
-        writer.close()
-        for channel in channels.values():
-            channel.close()
+        try:
+            writer.close()
+        finally:
+            for channel in channels.values():
+                channel.close()
 
 
 def write_log(
@@ -153,14 +200,25 @@ def write_log(
 
     Raises:
         OutputPathError: ``path`` cannot be written or exists already.
+        OutputWriteError: Writing failed (no space left on the device, an I/O error); nothing
+            is left of the file.
     """
     pending = path if isinstance(path, PendingFile) else PendingFile(path, "log")
+    guarded = None
     try:
         with interrupts.deferred(), pending.open() as stream:
-            _write_stream(stream, model, recording, metrics, metadata)
+            guarded = _GuardedStream(stream)
+            with _quiet_after_failure(guarded):
+                _write_stream(guarded, model, recording, metrics, metadata)
             stream.flush()
             os.fsync(stream.fileno())
         return pending.publish()
+    except (OSError, RuntimeError) as exc:
+        # foxglove-sdk raises RuntimeError when closing after a failed write; the cause is the OSError kept.
+        cause = guarded.error if guarded is not None and guarded.error is not None else exc
+        if not isinstance(cause, OSError):
+            raise
+        raise OutputWriteError(f"cannot write {pending.what} {pending.path}: {describe(cause)}") from None
     finally:
         pending.discard()
 

@@ -54,8 +54,11 @@ def turbulent_current(
         raise InvalidArgumentError(f"turbulence time must be > 0 s, got {time_constant!r}")
     if not (math.isfinite(period) and period > 0) or samples < 1:
         raise InvalidArgumentError(f"need period > 0 s and samples >= 1, got {period!r}, {samples!r}")
-    sigma = intensity * float(np.linalg.norm(mean))
     out = np.tile(mean, (samples, 1))
+    if intensity == 0.0:  # steady: even a current whose norm overflows (0 x inf is NaN)
+        return out
+    with np.errstate(over="ignore"):  # a current near the largest float: inf, and the run diverges
+        sigma = intensity * float(np.linalg.norm(mean))
     if sigma == 0.0:
         return out
     a = math.exp(-period / time_constant)

@@ -3,7 +3,8 @@
 It answers ``--help`` and rejects bad input before it imports MuJoCo, numpy or the planner
 (everything it needs to check comes from the light catalogs), reserves every output before
 simulating, and maps outcomes to exit codes: 0 success, 1 missed success criteria, 2 bad
-input, 3 diverged (or another simulation error), 130/143 interrupted by SIGINT/SIGTERM.
+input, 3 diverged (or another simulation error), 4 an output could not be written (no space
+left on the device...), 130/143 interrupted by SIGINT/SIGTERM.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ import os
 import sys
 
 from bravo_sim import interrupts
-from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError
+from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError, OutputWriteError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
 from bravo_sim.tasks.catalog import ARM_NAMES, DEFAULT_ARM, DRAG_MODEL_NAMES, SCENARIOS, validate_scenario
-from bravo_sim.tasks.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK
+from bravo_sim.tasks.commands import EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, EXIT_OUTPUT
 
 ARM_HELP = "bravo7_2020: the 2020 sheet (default); bravo7_mk2: the MKII of the 2022 sheet; bravo7_mk2_ft: the MKII with the F/T sensor"
 
@@ -85,7 +86,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(
         prog="bravo-sim",
         description="The Reach Bravo 7 at work in a smolt tank (MuJoCo).",
-        epilog="exit codes: 0 success, 1 missed success criteria, 2 bad input, 3 diverged, 130/143 interrupted (SIGINT/SIGTERM)",
+        epilog="exit codes: 0 success, 1 missed success criteria, 2 bad input, 3 diverged, 4 an output could not be written "
+               "(e.g. no space left on the device; nothing partial is left), 130/143 interrupted (SIGINT/SIGTERM)",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     water = sub.add_parser("water", help="hold the arm in the tank's current and report what the water does")
@@ -228,7 +230,7 @@ def _run(args: argparse.Namespace) -> int:
     if not args.no_log:
         pending = PendingFile(args.log or os.path.join("logs", unique_stem(args.scenario) + ".mcap"), "log")
     try:
-        plot_dir = check_output_directory(args.plots, "plots") if args.plots else None
+        plot_dir = check_output_directory(args.plots, "plots", create=False) if args.plots else None
         return _simulate(args, pending, plot_dir)
     finally:
         if pending is not None:
@@ -298,22 +300,40 @@ def _simulate(args, pending, plot_dir) -> int:
     try:
         result = run(plan, config, pending, metadata={"config": json.dumps(parameters)}, on_tick=on_tick, live=live)
     except interrupts.Interrupted as exc:
-        if exc.result is not None:
-            _report(exc.result.metrics, args)
-        raise
-    except DivergenceError as exc:
+        if exc.result is None or exc.result.metrics["interrupted"]:
+            if exc.result is not None:
+                with interrupts.held():
+                    _report(exc.result.metrics, args)
+            raise
+        # The signal came once the simulation had ended, while its log was written: the run is
+        # complete (its log says so), so it is reported whole and ends with its own exit code.
+        print(f"bravo-sim: {signal_name(exc.signum)} came after the run had ended; reporting it in full", file=sys.stderr, flush=True)
         result = exc.result
-        _write_plots(result, plot_dir, stem, args.scenario)
-        _report(result.metrics, args)
-        return EXIT_DIVERGED
+    except (DivergenceError, OutputWriteError) as exc:
+        result = exc.result
+        if result is None:
+            raise
     finally:
         if progress is not None:
             progress.close()
         if recorder is not None:
             recorder.close()
-    _write_plots(result, plot_dir, stem, args.scenario)
-    _report(result.metrics, args)
-    return EXIT_OK if result.metrics["success"] else EXIT_FAILED
+    with interrupts.held():  # the run has ended: its outcome is decided, its reporting finished
+        try:
+            _write_plots(result, plot_dir, stem, args.scenario)
+        except OutputWriteError as exc:
+            result.metrics["plots"] = []
+            result.metrics["output_error"] = "; ".join(filter(None, (result.metrics.get("output_error"), str(exc))))
+        _report(result.metrics, args)
+    return exit_code(result.metrics)
+
+
+def exit_code(metrics: dict) -> int:
+    """A run's exit code from its metrics: 4 if an output could not be written, else 3 diverged,
+    0 ok, 1 failed (an interrupted run exits 130/143, from its signal)."""
+    if metrics.get("output_error"):
+        return EXIT_OUTPUT
+    return {"diverged": EXIT_DIVERGED, "ok": EXIT_OK}.get(metrics["status"], EXIT_FAILED)
 
 
 def _say_drawn_geometry(args, plan) -> None:
@@ -349,6 +369,8 @@ def _write_plots(result, plot_dir, stem: str, scenario: str) -> None:
 def _report(metrics: dict, args) -> None:
     from bravo_sim.tasks.summary import format_summary
 
+    if metrics.get("output_error"):  # one line for what could not be written (the log, the plots)
+        print(f"bravo-sim: error: {metrics['output_error']}", file=sys.stderr, flush=True)
     print(format_summary(metrics))
     if args.json:
         print(json.dumps(metrics, allow_nan=False))
@@ -385,6 +407,9 @@ def main(argv: list[str] | None = None) -> int:
     except DivergenceError as exc:
         print(f"bravo-sim: diverged: {exc}", file=sys.stderr)
         return EXIT_DIVERGED
+    except OutputWriteError as exc:
+        print(f"bravo-sim: error: {exc}", file=sys.stderr)
+        return EXIT_OUTPUT
     except BravoSimError as exc:
         print(f"bravo-sim: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -9,8 +9,9 @@ import sys
 
 from bravo_sim.errors import DivergenceError, InvalidArgumentError
 
-EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED = 0, 1, 2, 3
-"""0 success, 1 missed success criteria, 2 bad input, 3 diverged (130/143: interrupted)."""
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_DIVERGED, EXIT_OUTPUT = 0, 1, 2, 3, 4
+"""0 success, 1 missed success criteria, 2 bad input, 3 diverged, 4 an output could not be
+written (no space left on the device, an I/O error; nothing partial left) (130/143: interrupted)."""
 
 
 def plots(args: argparse.Namespace) -> int:
@@ -18,12 +19,13 @@ def plots(args: argparse.Namespace) -> int:
 
     from bravo_sim.outputs import check_output_directory
 
-    directory = check_output_directory(args.plots, "plots")
+    directory = check_output_directory(args.plots, "plots", create=False)  # made once there is something to plot
     from bravo_sim.tasks.plots import Series, log_scenario, make_plots
 
     path = Path(args.log)
     scenario = args.scenario or log_scenario(path)
-    for written in make_plots(Series.from_log(path), scenario, directory, prefix=path.stem):
+    series = Series.from_log(path)
+    for written in make_plots(series, scenario, directory, prefix=path.stem):
         print(written)
     return EXIT_OK
 

@@ -14,8 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from bravo_sim.errors import LogReadError, OutputPathError  # noqa: E402
-from bravo_sim.outputs import umask  # noqa: E402
+from bravo_sim.errors import LogReadError, OutputPathError, OutputWriteError  # noqa: E402
+from bravo_sim.outputs import describe, make_directories, remove_directories, umask  # noqa: E402
 from bravo_sim.mcap_log import read_log, read_metadata  # noqa: E402
 from bravo_sim.recording import Recording  # noqa: E402
 from bravo_sim.tasks.metrics import torque_ratio  # noqa: E402
@@ -131,6 +131,12 @@ class Series:
                 topics[topic].append((t, msg))
 
         read_log(path, handle)
+        if not topics["/joints/actual"] and topics["/metrics"]:
+            metrics = topics["/metrics"][-1][1]
+            raise LogReadError(
+                f"{path} records no control tick (the run stopped, {metrics.get('status', 'unknown')}, at t = "
+                f"{metrics.get('sim_time_s', 0.0):.3f} s, before its first tick was recorded): nothing to plot"
+            )
         if not topics["/joints/actual"] or any(len(topics[t]) != len(topics["/joints/actual"]) for t in ticked):
             raise LogReadError(f"{path} lacks the joint, tool, error and water topics a bravo-sim run log has")
 
@@ -336,13 +342,16 @@ def make_plots(series: Series, scenario: str, directory: str | Path, title: str 
     Args:
         series: What to draw.
         scenario: Chooses the task plane (see :data:`TASK_PLANES`).
-        directory: Created if needed.
+        directory: Created if needed (and removed again if the plots cannot be written).
         title: Figure title (default the scenario).
         prefix: File name prefix (default the scenario); a run uses its log's name so that
             runs side by side do not overwrite each other's plots.
+
+    Raises:
+        OutputWriteError: A plot could not be written (no space left...): the ones this call
+            wrote are removed, and the folders it made.
     """
     directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
     prefix = prefix or scenario
     label = title or scenario
     figures = {
@@ -352,8 +361,21 @@ def make_plots(series: Series, scenario: str, directory: str | Path, title: str 
         "torque": lambda: _torque_figure(series, label),
         "water": lambda: _water_figure(series, label),
     }
-    written = []
-    for name in PLOTS:
-        written.append(directory / f"{prefix}_{name}.png")
-        _save(figures[name](), written[-1])
+    written: list[Path] = []
+    created: list[Path] = []
+    try:
+        created = make_directories(directory)
+        for name in PLOTS:
+            path = directory / f"{prefix}_{name}.png"
+            _save(figures[name](), path)
+            written.append(path)
+    except OSError as exc:
+        # All the plots or none: a full disk leaves neither some of them nor an empty folder.
+        for path in written:
+            path.unlink(missing_ok=True)
+        remove_directories(created)
+        raise OutputWriteError(f"cannot write plots to {directory}: {describe(exc)}") from None
+    except BaseException:
+        remove_directories(created)
+        raise
     return written

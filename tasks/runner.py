@@ -26,7 +26,7 @@ import numpy as np
 
 import bravo_sim
 from bravo_sim import FISH_BODY, InvalidArgumentError, interrupts
-from bravo_sim.errors import DivergenceError
+from bravo_sim.errors import DivergenceError, OutputWriteError
 from bravo_sim.mcap_log import write_log
 from bravo_sim.mujoco_warnings import BAD_STATE_WARNINGS
 from bravo_sim.outputs import PendingFile
@@ -105,11 +105,12 @@ def holding_torque_ratio(model: mujoco.MjModel, q: np.ndarray, limits: np.ndarra
 
 
 def _likely_cause(config: RunConfig, holding: float) -> str:
-    speed = float(np.linalg.norm(config.current))
+    speed = math.hypot(*config.current)  # no overflow for a current near the largest float
     if config.controller_model == "nominal" and config.drag_factor > 1e3:
         return f"the nominal model's drag factor {config.drag_factor:g} makes the controller's torques blow up"
     if holding > 1.0:
-        return (f"the {speed:g} m/s current needs {holding:.3g}x the motors' torque just to hold the arm: "
+        needs = f"{holding:.3g}x" if math.isfinite(holding) else "beyond any multiple of"
+        return (f"the {speed:g} m/s current needs {needs} the motors' torque just to hold the arm: "
                 "far beyond what the arm can work in")
     return "forces too large for the 2 ms step (an extreme current, turbulence or model error?)"
 
@@ -144,7 +145,12 @@ def run(
     Raises:
         Interrupted: On SIGINT/SIGTERM (as installed by :func:`bravo_sim.interrupts.install`;
             a plain KeyboardInterrupt otherwise), after the log is written; ``.result``
-            holds this run's :class:`RunResult`.
+            holds this run's :class:`RunResult`. A signal that came once the loop had ended
+            (while the run was reconstructed and logged) is raised too, after the log; its
+            result is the run as it ended (``metrics["interrupted"]`` False, the log says the same).
+        OutputWriteError: The log could not be written (no space left...); nothing of it is
+            left, ``metrics["log"]`` is None and ``metrics["output_error"]`` says why.
+        DivergenceError: The simulation blew up; ``.result`` holds the run up to then.
     """
     pending = log_path if isinstance(log_path, PendingFile) or log_path is None else PendingFile(log_path, "log")
     plant = bravo_sim.load_model(
@@ -173,8 +179,8 @@ def run(
     holding, holding_joint = holding_torque_ratio(plant, plan.start, limits)
     if holding > 1.0:
         logger.warning(
-            "the current needs %.3g x joint%d's torque limit (%.1f N m) to hold the start pose: the arm cannot hold it",
-            holding, holding_joint + 1, limits[holding_joint],
+            "the current needs %s joint%d's torque limit (%.1f N m) to hold the start pose: the arm cannot hold it",
+            f"{holding:.3g} x" if math.isfinite(holding) else "beyond any multiple of", holding_joint + 1, limits[holding_joint],
         )
 
     traj = plan.trajectory
@@ -267,12 +273,65 @@ def run(
         interrupted = exc
     loop_wall, loop_cpu = time.perf_counter() - started, time.process_time() - started_cpu
     sim_time = k * dt
+    divergence = _mark_the_stop(recording, bad_state, commanded, config, holding, interrupted, sim_time, dt)
+
+    path = write_error = result = late = None
+    metrics: dict = {"scenario": plan.scenario, "status": "failed", "success": False}
+    try:
+        # Reconstruction and the write are short and must not be cut: signals wait for their end.
+        with interrupts.deferred():
+            try:
+                reconstruction_began = time.perf_counter(), time.process_time()
+                tick_steps = np.minimum(np.round(recording.time[: recording.count] / dt).astype(int), steps)
+                rec = recorder.finish(_desired_tool(ctrl_model, plan, tick_steps), (traj.q[tick_steps], traj.qd[tick_steps]))
+                reconstruction = time.perf_counter() - reconstruction_began[0], time.process_time() - reconstruction_began[1]
+                metrics = compute_metrics(plan, config, plant, rec, data, fish, fish_start, limits, sim_time)
+                metrics = _run_metrics(metrics, plan, config, divergence, interrupted, holding, (loop_wall, loop_cpu), reconstruction, sim_time)
+            finally:
+                if pending is not None:
+                    logged = {k: v for k, v in json_safe(metrics).items() if k not in WALL_CLOCK_KEYS}
+                    log_began = time.perf_counter(), time.process_time()
+                    try:
+                        path = write_log(pending, plant, recording, logged, {**(metadata or {}), "scenario": plan.scenario})
+                    except OutputWriteError as exc:
+                        write_error = exc
+                    finally:
+                        pending.discard()
+                    metrics["log_wall_time_s"] = time.perf_counter() - log_began[0]
+                    metrics["log_cpu_time_s"] = time.process_time() - log_began[1]
+                metrics["log"] = str(path) if path else None
+                if write_error is not None:
+                    metrics["output_error"] = str(write_error)
+                metrics["wall_time_s"] = time.perf_counter() - started
+                if view is not None:
+                    view.metrics(sim_time, {k: v for k, v in json_safe(metrics).items() if k not in WALL_CLOCK_KEYS})
+                    time.sleep(LIVE_LINGER)
+                    view.close()
+            result = RunResult(metrics, recording.view(), plant, path)
+    except KeyboardInterrupt as exc:
+        if result is None:
+            raise
+        # A signal while the run's end was recorded: the run ended as it did (its metrics and
+        # log say how); the signal is raised with the result, for the caller to report it whole.
+        late = exc
+    for stop in (interrupted, late, write_error, divergence):
+        if stop is not None:
+            stop.result = result
+            raise stop
+    return result
+
+
+def _mark_the_stop(recording: Recording, bad_state, commanded: np.ndarray, config: RunConfig, holding: float,
+                   interrupted: KeyboardInterrupt | None, sim_time: float, dt: float) -> DivergenceError | None:
+    """Keep only the events a run reached, add its stop (diverged, interrupted) to them and
+    cut the recording to its finite ticks; the divergence, if the run diverged."""
     bad = [name for w, name in bad_state if w.number]
     last_tick = float(recording.time[recording.count - 1]) if recording.count else 0.0
     # A run stopped early never reached the plan's later phase changes and jaw commands: the
     # log holds only what happened (half a step's slack for the float sums of the plan's times).
     recording.events[:] = [event for event in recording.events if event[0] <= sim_time + 0.5 * dt]
-    if bad or not finite(total(commanded)):
+    divergence = None
+    if bad or not math.isfinite(mujoco.mju_sum(commanded)):
         quantity, cause = (bad[0] if bad else "commanded torque"), _likely_cause(config, holding)
         divergence = DivergenceError(
             f"simulation diverged at t = {sim_time:.3f} s: {quantity} non-finite or huge "
@@ -284,61 +343,33 @@ def run(
         name = signal.Signals(getattr(interrupted, "signum", signal.SIGINT)).name
         recording.events.append((last_tick, f"interrupted by {name} at t = {sim_time:.3f} s"))
     recording.count = _finite_prefix(recording)
+    return divergence
 
-    path = None
-    metrics: dict = {"scenario": plan.scenario, "status": "failed", "success": False}
-    # Reconstruction and the write are short and must not be cut: signals wait for their end.
-    with interrupts.deferred():
-        try:
-            reconstruction_began = time.perf_counter(), time.process_time()
-            tick_steps = np.minimum(np.round(recording.time[: recording.count] / dt).astype(int), steps)
-            rec = recorder.finish(_desired_tool(ctrl_model, plan, tick_steps), (traj.q[tick_steps], traj.qd[tick_steps]))
-            reconstruction_wall = time.perf_counter() - reconstruction_began[0]
-            reconstruction_cpu = time.process_time() - reconstruction_began[1]
-            metrics = compute_metrics(plan, config, plant, rec, data, fish, fish_start, limits, sim_time)
-            status = "diverged" if divergence else "interrupted" if interrupted is not None else "ok" if metrics["success"] else "failed"
-            metrics = {
-                "scenario": plan.scenario,
-                "status": status,
-                "success": status == "ok",
-                "error": str(divergence) if divergence else _missed_error(metrics) if status == "failed" else None,
-                **{k: v for k, v in metrics.items() if k not in ("scenario", "success")},
-                "holding_torque_ratio": holding,
-                "loop_wall_time_s": loop_wall,
-                "loop_cpu_time_s": loop_cpu,
-                "reconstruction_wall_time_s": reconstruction_wall,
-                "reconstruction_cpu_time_s": reconstruction_cpu,
-                "real_time_factor": sim_time / loop_wall if loop_wall > 0 else None,
-                "planning_time_s": plan.planning_time_s + plan.verification_time_s,  # with its limit and collision checks
-                **plan.geometry(),
-                **_parameters(config),
-                "interrupted": interrupted is not None,
-            }
-            metrics = json_safe(metrics)
-        finally:
-            if pending is not None:
-                logged = {k: v for k, v in json_safe(metrics).items() if k not in WALL_CLOCK_KEYS}
-                log_began = time.perf_counter(), time.process_time()
-                try:
-                    path = write_log(pending, plant, recording, logged, {**(metadata or {}), "scenario": plan.scenario})
-                finally:
-                    pending.discard()
-                metrics["log_wall_time_s"] = time.perf_counter() - log_began[0]
-                metrics["log_cpu_time_s"] = time.process_time() - log_began[1]
-            metrics["log"] = str(path) if path else None
-            metrics["wall_time_s"] = time.perf_counter() - started
-            if view is not None:
-                view.metrics(sim_time, {k: v for k, v in json_safe(metrics).items() if k not in WALL_CLOCK_KEYS})
-                time.sleep(LIVE_LINGER)
-                view.close()
-    result = RunResult(metrics, recording.view(), plant, path)
-    if interrupted is not None:
-        interrupted.result = result
-        raise interrupted
-    if divergence is not None:
-        divergence.result = result
-        raise divergence
-    return result
+
+def _run_metrics(metrics: dict, plan: Plan, config: RunConfig, divergence: DivergenceError | None,
+                 interrupted: KeyboardInterrupt | None, holding: float, loop: tuple[float, float],
+                 reconstruction: tuple[float, float], sim_time: float) -> dict:
+    """The run's JSON-ready metrics: :func:`compute_metrics`' with the status, the error, the
+    timings ([s], (wall, cpu) each) and the run's parameters."""
+    status = "diverged" if divergence else "interrupted" if interrupted is not None else "ok" if metrics["success"] else "failed"
+    loop_wall, loop_cpu = loop
+    return json_safe({
+        "scenario": plan.scenario,
+        "status": status,
+        "success": status == "ok",
+        "error": str(divergence) if divergence else _missed_error(metrics) if status == "failed" else None,
+        **{k: v for k, v in metrics.items() if k not in ("scenario", "success")},
+        "holding_torque_ratio": holding,
+        "loop_wall_time_s": loop_wall,
+        "loop_cpu_time_s": loop_cpu,
+        "reconstruction_wall_time_s": reconstruction[0],
+        "reconstruction_cpu_time_s": reconstruction[1],
+        "real_time_factor": sim_time / loop_wall if loop_wall > 0 else None,
+        "planning_time_s": plan.planning_time_s + plan.verification_time_s,  # with its limit and collision checks
+        **plan.geometry(),
+        **_parameters(config),
+        "interrupted": interrupted is not None,
+    })
 
 
 def _start_live(options: LiveOptions, plant, index, fish: int) -> LiveView:

@@ -1,0 +1,246 @@
+"""Faults and hostile input: a run that diverges before its first tick, a full disk, bad input
+that must leave nothing behind, planted symlinks, signals at awkward moments (during the log
+write, in the first instants of the script) and commands that start processes."""
+
+import collections
+import errno
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import bravo_sim.outputs
+from bravo_sim.errors import OutputWriteError
+from bravo_sim.mcap_log import read_log
+from bravo_sim.outputs import write_text_atomically
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ENV = {**os.environ, "PYTHONPATH": ROOT}
+
+
+def _cli(tmp_path, *argv, timeout=300):
+    return subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", *argv], cwd=tmp_path, env=ENV,
+                          capture_output=True, text=True, timeout=timeout)
+
+
+def _read(path):
+    messages = collections.defaultdict(list)
+    read_log(path, lambda topic, t, msg: messages[topic].append((t, msg)))
+    return messages
+
+
+def _json_line(stdout: str) -> dict:
+    return json.loads(stdout.strip().splitlines()[-1], parse_constant=lambda c: pytest.fail(f"{c} in JSON"))
+
+
+def _tree(root) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+# --- item 4 and 6: a divergence before the first tick ------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("argv", [["--current", "1e308"], ["--drag-factor", "1e308", "--controller-model", "nominal"]])
+def test_a_run_that_diverges_before_its_first_tick_exits_3_with_json_and_a_readable_log(tmp_path, argv):
+    proc = _cli(tmp_path, "run", "fish_pickup", *argv, "--log", "run.mcap", "--plots", "plots", "--json")
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr and "RuntimeWarning" not in proc.stderr
+    report = _json_line(proc.stdout)
+    assert report["status"] == "diverged" and report["sim_time_s"] == pytest.approx(0.02) and report["log"] == "run.mcap"
+    messages = _read(tmp_path / "run.mcap")  # the mcap reader takes it: a log of no ticks
+    assert messages["/metrics"][0][1]["status"] == "diverged" and not messages["/tf"]
+    # Only what happened by 0.02 s: the first phase's start and the stop, none of the plan's later events.
+    events = messages["/events"]
+    assert all(t <= 0.02 + 1e-9 for t, _ in events) and events[-1][1]["event"].startswith("diverged")
+    assert not any("descend" in m["event"] or "grasp" in m["event"] for _, m in events)
+    assert _tree(tmp_path) == ["run.mcap"]  # nothing to plot: no plots folder either
+
+    plots = _cli(tmp_path, "plots", "run.mcap", "--plots", "p")
+    assert plots.returncode == 2 and "Traceback" not in plots.stderr
+    assert "records no control tick" in plots.stderr and "nothing to plot" in plots.stderr
+    assert _tree(tmp_path) == ["run.mcap"]
+
+
+@pytest.mark.slow
+def test_a_sweep_run_that_diverges_before_its_first_tick_is_diverged_not_an_error(tmp_path):
+    from bravo_sim.tasks.sweep import make_plans, run_one
+    from bravo_sim.tasks.sweep_grid import expand
+
+    spec = expand({"scenario": "fish_pickup", "current": 1e308})[0]
+    record = run_one(spec, make_plans([spec])[spec.plan_key], str(tmp_path))
+    assert record["status"] == "diverged" and "t = 0.020 s" in record["error"]
+    assert _read(tmp_path / f"{spec.run_id}.mcap")["/metrics"][0][1]["status"] == "diverged"
+
+
+# --- item 5: a full disk --------------------------------------------------------------------------
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A 64 KiB tmpfs: a log or a set of plots does not fit (mounting needs root)."""
+    mount_point = tmp_path / "full"
+    mount_point.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(mount_point)], capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs to fill (needs root): {mounted.stderr.strip()}")
+    try:
+        yield mount_point
+    finally:
+        subprocess.run(["umount", str(mount_point)], check=True)
+
+
+@pytest.mark.slow
+def test_a_full_disk_is_one_line_exit_4_and_nothing_partial(tmp_path, full_disk):
+    proc = _cli(tmp_path, "run", "tank_cleaning", "--log", str(full_disk / "x.mcap"), "--plots", str(full_disk / "p"), "--json")
+    assert proc.returncode == 4, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "error" in line.lower()]
+    assert errors == [f"bravo-sim: error: cannot write log {full_disk / 'x.mcap'}: No space left on device; "
+                      f"cannot write plots to {full_disk / 'p'}: No space left on device"]
+    assert "Traceback" not in proc.stderr and "McapError" not in proc.stderr and len(proc.stderr.splitlines()) <= 3
+    report = _json_line(proc.stdout)  # the run itself is reported: it completed
+    assert report["status"] == "ok" and report["log"] is None and report["plots"] == []
+    assert "No space left on device" in report["output_error"] and "SUCCESS" in proc.stdout
+    assert list(full_disk.iterdir()) == []  # no log, no temporary, no plots folder
+
+
+def test_an_atomic_text_file_on_a_full_disk_is_an_output_error_leaving_the_old_file(full_disk):
+    target = full_disk / "results.csv"
+    write_text_atomically(target, "old\n")
+    with pytest.raises(OutputWriteError, match=f"cannot write {target}: No space left on device"):
+        write_text_atomically(target, "x" * 200_000)
+    assert target.read_text() == "old\n" and [p.name for p in full_disk.iterdir()] == ["results.csv"]
+
+
+class _FullDiskStream:
+    """A log file that takes 40 kB (a log of tank_cleaning is about 90 kB), then fails as a full disk does."""
+
+    def __init__(self, stream):
+        self.stream, self.written = stream, 0
+
+    def write(self, data):
+        if self.written + len(data) > 40_000:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        self.written += len(data)
+        return self.stream.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self.stream, name)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.stream.close()
+
+
+@pytest.mark.slow
+def test_a_log_write_that_runs_out_of_space_raises_one_output_error_with_the_run(tmp_path, monkeypatch, caplog):
+    from bravo_sim.tasks.runner import RunConfig, run
+    from bravo_sim.tasks.scenarios import Planner
+
+    real_open = bravo_sim.outputs.PendingFile.open
+    monkeypatch.setattr(bravo_sim.outputs.PendingFile, "open", lambda self: _FullDiskStream(real_open(self)))
+    with caplog.at_level(logging.WARNING), pytest.raises(OutputWriteError) as info:
+        run(Planner().plan("tank_cleaning"), RunConfig(), tmp_path / "logs" / "run.mcap")
+    assert str(info.value) == f"cannot write log {tmp_path / 'logs' / 'run.mcap'}: No space left on device"
+    metrics = info.value.result.metrics
+    assert metrics["status"] == "ok" and metrics["log"] is None and metrics["output_error"] == str(info.value)
+    assert not caplog.records  # not one warning per message the writer could not write
+    assert list(tmp_path.iterdir()) == []  # no log, no temporary file, and the folder made for it is gone
+
+
+# --- item 9: bad input leaves nothing behind -----------------------------------------------------
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("argv", [
+    ["run", "fish_pickup", "--fish", "5", "5", "0"],
+    ["run", "tank_cleaning", "--patch", "0", "5"],
+    ["run", "tank_cleaning", "--radius", "5"],
+    ["run", "tank_cleaning", "--plots", "/proc/bravo-sim-x"],
+    ["run", "tank_cleaning", "--log", "newdir/x.mcap", "--plots", "/proc/bravo-sim-x"],
+    ["plots", "missing.mcap", "--plots", "p"],
+])
+def test_bad_input_exits_2_and_leaves_the_working_directory_as_it_was(tmp_path, argv):
+    (tmp_path / "keep.txt").write_text("mine")
+    proc = _cli(tmp_path, *argv)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert _tree(tmp_path) == ["keep.txt"]
+
+
+SIGNAL_WHILE_PLANNING = """
+import os, signal, sys
+import bravo_sim.tasks.scenarios
+
+real_plan = bravo_sim.tasks.scenarios.Planner.plan
+
+def plan(self, *args, **kwargs):
+    os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while the run is planned, after the log was reserved
+    return real_plan(self, *args, **kwargs)
+
+bravo_sim.tasks.scenarios.Planner.plan = plan
+import bravo_sim.tasks.cli
+sys.exit(bravo_sim.tasks.cli.main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_planning_leaves_no_logs_folder(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", SIGNAL_WHILE_PLANNING, "run", "tank_cleaning"], cwd=tmp_path, env=ENV,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in proc.stderr, proc.stderr
+    assert _tree(tmp_path) == []
+
+
+def test_a_refused_log_takes_back_the_folders_it_made_but_not_what_others_put_there(tmp_path):
+    from bravo_sim.outputs import PendingFile
+
+    first = PendingFile(tmp_path / "a" / "b" / "one.mcap", "log")
+    first.discard()
+    assert list(tmp_path.iterdir()) == []
+    mine, theirs = PendingFile(tmp_path / "a" / "b" / "one.mcap", "log"), PendingFile(tmp_path / "a" / "two.mcap", "log")
+    mine.discard()
+    assert _tree(tmp_path) == ["a", f"a/{theirs.temp.name}"]  # a/ holds another run's file: it stays
+    theirs.discard()
+
+
+def test_checking_a_plots_folder_creates_nothing(tmp_path):
+    from bravo_sim.errors import OutputPathError
+    from bravo_sim.outputs import check_output_directory
+
+    assert check_output_directory(tmp_path / "new" / "plots", "plots", create=False) == tmp_path / "new" / "plots"
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputPathError, match="is a file, not a directory"):
+        check_output_directory(tmp_path / "file" / "plots", "plots", create=False)
+    with pytest.raises(OutputPathError, match="cannot write plots to /proc/x/y"):
+        check_output_directory("/proc/x/y", "plots", create=False)
+
+
+# --- item 12: temporary files never follow a planted symlink ---------------------------------------
+
+
+def test_an_atomic_write_never_follows_a_symlink_planted_at_a_predictable_temporary_name(tmp_path):
+    victim = tmp_path / "victim.txt"
+    victim.write_text("precious")
+    out = tmp_path / "out"
+    out.mkdir()
+    # The old name (.NAME.PID.partial) and a few guesses around it.
+    guesses = [f".results.csv.{pid}.partial" for pid in range(os.getpid() - 2, os.getpid() + 3)]
+    guesses += [".results.csv.partial", ".results.csv.tmp", "results.csv.partial"]
+    for name in guesses:
+        (out / name).symlink_to(victim)
+    write_text_atomically(out / "results.csv", "a,b\n1,2\n")
+    assert victim.read_text() == "precious"
+    assert (out / "results.csv").read_text() == "a,b\n1,2\n" and not (out / "results.csv").is_symlink()
+    assert sorted(p.name for p in out.iterdir()) == sorted([*guesses, "results.csv"])  # no temporary left
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (out / "results.csv").stat().st_mode & 0o777 == 0o666 & ~mask
