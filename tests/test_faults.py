@@ -244,3 +244,68 @@ def test_an_atomic_write_never_follows_a_symlink_planted_at_a_predictable_tempor
     mask = os.umask(0)
     os.umask(mask)
     assert (out / "results.csv").stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+# --- item 6 and 7: the log, the output and the exit code agree -------------------------------------
+
+SIGNAL_DURING_LOG_WRITE = """
+import os, signal, sys
+import bravo_sim.mcap_log
+
+real_write = bravo_sim.mcap_log._write_stream
+
+def write(*args, **kwargs):
+    os.kill(os.getpid(), signal.{name})  # the run has ended; its log is being written
+    return real_write(*args, **kwargs)
+
+bravo_sim.mcap_log._write_stream = write
+import bravo_sim.tasks.cli
+sys.exit(bravo_sim.tasks.cli.main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["SIGTERM", "SIGINT"])
+def test_a_signal_during_the_log_write_of_a_completed_run_still_reports_it_whole(tmp_path, name):
+    proc = subprocess.run([sys.executable, "-c", SIGNAL_DURING_LOG_WRITE.format(name=name), "run", "tank_cleaning", "--log", "run.mcap",
+                           "--plots", "plots", "--json"], cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    metrics = _read(tmp_path / "run.mcap")["/metrics"][0][1]
+    report = _json_line(proc.stdout)
+    # The run completed: the log, the JSON and the exit code all say so, and the plots are there.
+    assert metrics["status"] == report["status"] == "ok" and not metrics["interrupted"] and not report["interrupted"]
+    assert proc.returncode == 0, proc.stderr
+    assert f"{name} came after the run had ended" in proc.stderr and "Traceback" not in proc.stderr
+    assert len(report["plots"]) == 5 and all(os.path.exists(tmp_path / p) for p in report["plots"])
+
+
+STOP_AT_TICK = """
+import os, signal, sys
+import bravo_sim.tasks.runner
+
+real_run = bravo_sim.tasks.runner.run
+
+def run(*args, **kwargs):
+    def tick(data, k):
+        if k == 100:  # 2 s into the run, in the approach
+            os.kill(os.getpid(), signal.SIGTERM)
+    kwargs["on_tick"] = tick
+    return real_run(*args, **kwargs)
+
+bravo_sim.tasks.runner.run = run
+import bravo_sim.tasks.cli
+sys.exit(bravo_sim.tasks.cli.main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.slow
+def test_an_interrupted_log_holds_only_the_events_that_happened(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", STOP_AT_TICK, "run", "fish_pickup", "--log", "run.mcap", "--json"],
+                          cwd=tmp_path, env=ENV, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 143, proc.stderr
+    messages = _read(tmp_path / "run.mcap")
+    stop = messages["/tf"][-1][0]
+    events = [(t, m["event"]) for t, m in messages["/events"]]
+    assert stop == pytest.approx(2.0) and all(t <= stop + 1e-9 for t, _ in events)
+    assert events[-1][1].startswith("interrupted by SIGTERM")
+    assert not any(word in text for _, text in events for word in ("descend", "grasp", "lift", "hold"))
+    assert _json_line(proc.stdout)["status"] == messages["/metrics"][0][1]["status"] == "interrupted"
