@@ -11,7 +11,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 
 HANDLED = (signal.SIGINT, signal.SIGTERM)
 
@@ -36,16 +36,37 @@ class Interrupted(KeyboardInterrupt):
         return 128 + self.signum
 
 
+def found_in(exc: BaseException) -> Interrupted | None:
+    """The :class:`Interrupted` among ``exc``'s causes and contexts, if any: a signal during
+    a C extension's initialisation reaches the caller as that extension's ImportError
+    ("initialization failed"), with the interruption as its context."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, Interrupted):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
 def _raise(signum, frame):
     raise Interrupted(signum)
 
 
-def install() -> None:
-    """Make SIGINT and SIGTERM raise :class:`Interrupted` (main thread only; a no-op elsewhere)."""
+def install(noted: Sequence[int] = ()) -> None:
+    """Make SIGINT and SIGTERM raise :class:`Interrupted` (main thread only; a no-op elsewhere).
+
+    Args:
+        noted: Signals received before, by a handler that only noted them (the script's
+            entry, ``bravo_sim_entry``, while the command line was imported); read after the
+            install, so none is lost in between: the first is raised at once.
+    """
     if threading.current_thread() is not threading.main_thread():
         return
     for signum in HANDLED:
         signal.signal(signum, _raise)
+    if noted:
+        raise Interrupted(noted[0])
 
 
 def ignore() -> None:

@@ -15,6 +15,7 @@ import logging
 import math
 import os
 import sys
+from collections.abc import Sequence
 
 from bravo_sim import interrupts
 from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError, OutputWriteError
@@ -376,10 +377,15 @@ def _report(metrics: dict, args) -> None:
         print(json.dumps(metrics, allow_nan=False))
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit code."""
-    interrupts.install()  # first: a Ctrl-C or SIGTERM from here on ends cleanly
+def main(argv: list[str] | None = None, noted: Sequence[int] = ()) -> int:
+    """Entry point; returns the exit code.
+
+    Args:
+        argv: The arguments (default ``sys.argv[1:]``).
+        noted: Signals the script's entry received before (see ``bravo_sim_entry``).
+    """
     try:
+        interrupts.install(noted)  # first: a Ctrl-C or SIGTERM from here on ends cleanly
         from bravo_sim.tasks import commands
 
         logging.basicConfig(level=logging.WARNING, format="bravo-sim: warning: %(message)s")
@@ -420,11 +426,19 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("bravo-sim: interrupted by SIGINT", file=sys.stderr)
         return 130
+    except Exception as exc:
+        stop = interrupts.found_in(exc)  # a signal inside an extension's import comes back as its ImportError
+        if stop is None:
+            raise
+        print(f"bravo-sim: interrupted by {signal_name(stop.signum)}", file=sys.stderr)
+        return stop.exit_code
     return EXIT_FAILED
 
 
-def console_main() -> None:
+def console_main(noted: Sequence[int] = ()) -> None:
     """The ``bravo-sim`` script: :func:`main`, then exit with the run's own code.
+
+    ``noted``: the signals ``bravo_sim_entry`` received while this module was imported.
 
     Once the work is done, its outputs written and flushed, a signal can no longer change the
     outcome: SIGINT and SIGTERM are ignored from then on. Python's own shutdown would otherwise
@@ -433,7 +447,7 @@ def console_main() -> None:
     """
     code = EXIT_FAILED
     try:
-        code = main()
+        code = main(noted=noted)
     finally:
         interrupts.ignore()
     sys.exit(code)

@@ -309,3 +309,45 @@ def test_an_interrupted_log_holds_only_the_events_that_happened(tmp_path):
     assert events[-1][1].startswith("interrupted by SIGTERM")
     assert not any(word in text for _, text in events for word in ("descend", "grasp", "lift", "hold"))
     assert _json_line(proc.stdout)["status"] == messages["/metrics"][0][1]["status"] == "interrupted"
+
+
+# --- item 8: the first instants of the script ----------------------------------------------------
+
+SCRIPT = os.path.join(os.path.dirname(sys.executable), "bravo-sim")
+
+
+def _signal_after_start_up(signum: int, delay: float, argv: list[str], cwd) -> tuple[int, str]:
+    """Start the installed script, send ``signum`` ``delay`` [s] after the interpreter's own
+    start-up (its ``site`` import, seen on stderr with -X importtime), return (code, stderr)."""
+    import threading
+
+    proc = subprocess.Popen([SCRIPT, *argv], cwd=cwd, env={**ENV, "PYTHONPROFILEIMPORTTIME": "1"},
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    lines, site_done = [], threading.Event()
+
+    def drain():
+        for line in proc.stderr:
+            lines.append(line)
+            if line.rstrip().endswith("| site"):
+                site_done.set()
+
+    reader = threading.Thread(target=drain, daemon=True)
+    reader.start()
+    assert site_done.wait(30), "".join(lines[-20:])
+    time.sleep(delay)
+    proc.send_signal(signum)
+    code = proc.wait(timeout=60)
+    reader.join(10)
+    return code, "".join(line for line in lines if not line.startswith("import time:"))
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.exists(SCRIPT), reason="the bravo-sim script is not installed beside this interpreter (pip install -e .)")
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_in_the_first_instants_exits_130_or_143_with_one_line(tmp_path, signum):
+    for delay in (0.01, 0.02, 0.04, 0.07, 0.1, 0.15, 0.3):
+        code, stderr = _signal_after_start_up(signum, delay, ["run", "tank_cleaning", "--no-log"], tmp_path)
+        assert code == 128 + signum, (delay, code, stderr)
+        assert "Traceback" not in stderr and "Fatal Python error" not in stderr, (delay, stderr)
+        assert stderr.strip().splitlines()[-1] == f"bravo-sim: interrupted by {signal.Signals(signum).name}", (delay, stderr)
+    assert list(tmp_path.iterdir()) == []

@@ -44,6 +44,7 @@ def test_nothing_is_installed_or_imported_under_a_generic_top_level_name():
 
     config = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
     assert all(p == "bravo_sim" or p.startswith("bravo_sim.") for p in config["packages"])
+    assert all(m.startswith("bravo_sim_") for m in config.get("py-modules", []))  # the script's entry
     for folder in ("bravo_sim", "controllers", "tasks", "tests", "benchmarks"):
         top = {n.split(".")[0] for n in _imports(folder)}
         assert not top & {"tasks", "controllers"}, folder
