@@ -9,7 +9,9 @@ signal number (130 or 143).
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
+import sys
 import threading
 from collections.abc import Iterator, Sequence
 
@@ -129,3 +131,25 @@ def held() -> Iterator[list[int]]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+
+
+def as_worker(parent: int) -> None:
+    """Signals for a worker process that a command started (a pool's ``initializer``).
+
+    The parent handles SIGINT (a Ctrl-C reaches the whole process group) and takes its
+    workers down on any signal, so a worker ignores SIGINT and dies of SIGTERM. On Linux it
+    also dies with its parent however the parent ends, even by SIGKILL (``PR_SET_PDEATHSIG``):
+    no worker is left computing for nobody.
+
+    Args:
+        parent: The parent's pid, read before the fork (a parent already gone is seen).
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        pr_set_pdeathsig = 1  # from <sys/prctl.h>
+        ctypes.CDLL(None, use_errno=True).prctl(pr_set_pdeathsig, int(signal.SIGKILL), 0, 0, 0)
+    if os.getppid() != parent:  # the parent died before the death signal was armed
+        os._exit(1)

@@ -132,9 +132,12 @@ def floor_map(workers: int | None = None, arm: str = "bravo7_2020",
     """(x, y, margin, cause, yaw_ok) of the floor grid (see :class:`ReachMap`), the cells
     shared among ``workers`` processes (default: the usable cores); ``progress(n)`` is told
     of every n cells judged."""
+    import multiprocessing
     import os
     from concurrent.futures import ProcessPoolExecutor
     from multiprocessing import get_context
+
+    from bravo_sim import interrupts
 
     x, y, floor, candidates = floor_cells()
     margin = np.full(floor.shape, np.nan)
@@ -145,22 +148,43 @@ def floor_map(workers: int | None = None, arm: str = "bravo7_2020",
     workers = workers or len(os.sched_getaffinity(0))
     n_chunks = max(1, min(len(cells), workers * CHUNKS_PER_WORKER))
     chunks = [cells[k::n_chunks] for k in range(n_chunks)]
+    pool, started = None, []
     if workers == 1:
         results = map(_judge_cells, chunks, [arm] * n_chunks)
-        pool = None
     else:
-        pool = ProcessPoolExecutor(workers, mp_context=get_context("fork"))
-        results = pool.map(_judge_cells, chunks, [arm] * n_chunks)
+        before = set(multiprocessing.active_children())
+        pool = ProcessPoolExecutor(workers, mp_context=get_context("fork"), initializer=interrupts.as_worker, initargs=(os.getpid(),))
+        results = pool.map(_judge_cells, chunks, [arm] * n_chunks)  # with fork, every worker starts at the first task
+        started = [p for p in multiprocessing.active_children() if p not in before]
     try:
         for k, chunk_result in enumerate(results):
             for (i, j), (best, why, ok) in zip(candidates[k::n_chunks], chunk_result):
                 margin[i, j], cause[i, j], yaw_ok[:, i, j] = best, why, ok
             if progress is not None:
                 progress(len(chunk_result))
-    finally:
-        if pool is not None:
-            pool.shutdown(wait=True, cancel_futures=True)
+    except BaseException:
+        if pool is not None:  # a signal, an error: the workers go down with the map, not after it
+            pool.shutdown(wait=False, cancel_futures=True)
+            _stop(started)
+        raise
+    if pool is not None:
+        pool.shutdown(wait=True)
     return x, y, margin, cause, yaw_ok
+
+
+WORKER_STOP_TIMEOUT = 5.0
+"""[s] How long a terminated worker gets to end before it is killed."""
+
+
+def _stop(workers: list) -> None:
+    """Terminate the pool's worker processes and wait for them (SIGKILL after the timeout)."""
+    for worker in workers:
+        worker.terminate()
+    for worker in workers:
+        worker.join(WORKER_STOP_TIMEOUT)
+        if worker.is_alive():
+            worker.kill()
+            worker.join(WORKER_STOP_TIMEOUT)
 
 
 def wall_patches(planner: Planner, progress: Callable[[int], None] | None = None) -> list[dict]:

@@ -351,3 +351,50 @@ def test_a_signal_in_the_first_instants_exits_130_or_143_with_one_line(tmp_path,
         assert "Traceback" not in stderr and "Fatal Python error" not in stderr, (delay, stderr)
         assert stderr.strip().splitlines()[-1] == f"bravo-sim: interrupted by {signal.Signals(signum).name}", (delay, stderr)
     assert list(tmp_path.iterdir()) == []
+
+
+# --- item 15: no worker outlives the command that started it -----------------------------------
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        with open(f"/proc/{pid}/task/{pid}/children") as stream:
+            return [int(p) for p in stream.read().split()]
+    except FileNotFoundError:
+        return []
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stream:
+            return stream.read().rsplit(")", 1)[1].split()[0] != "Z"  # a zombie has ended
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not os.path.exists("/proc/self/task"), reason="reads the process tree from /proc (Linux)")
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="bravo-sim reach starts worker processes only with 2 usable cores or more")
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGKILL, -9)])
+def test_reach_takes_its_workers_down_with_it(tmp_path, signum, code):
+    proc = subprocess.Popen([sys.executable, "-m", "bravo_sim.tasks.cli", "reach"], cwd=tmp_path, env=ENV,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 120
+        while len(workers := _children(proc.pid)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.1)
+        assert len(workers) >= 2, "reach started no workers"
+        time.sleep(0.5)  # at work on their chunks
+        proc.send_signal(signum)  # to the parent only, not its process group
+        assert proc.wait(timeout=30) == code
+        assert "Traceback" not in proc.stderr.read()
+        deadline = time.monotonic() + 5
+        while any(map(_alive, workers)) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not [w for w in workers if _alive(w)], "workers outlived the command"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for worker in filter(_alive, workers):  # a failed check leaves nothing running either
+            os.kill(worker, signal.SIGKILL)
