@@ -146,3 +146,13 @@ def test_a_run_streams_live_paced_and_still_logs(tmp_path):
     assert json.loads(got["/metrics"][0])["status"] == "ok"
     assert any(json.loads(p)["event"].startswith("phase") for p in got["/events"])
     assert result.log_path.is_file()
+
+
+def test_any_web_origin_is_served_but_only_to_read_as_the_readme_says():
+    # foxglove-sdk 0.30 has no origin check (README, "Limitation"); what limits a hostile page
+    # is that the server offers no capability: no publishing, services or parameters.
+    model = bravo_sim.load_model()
+    with LiveView(model, port=0) as live:
+        with websockets_sync.connect(live.url, subprotocols=["foxglove.sdk.v1"], origin="http://evil.example") as ws:
+            info = json.loads(ws.recv(timeout=5))
+    assert info["op"] == "serverInfo" and info["capabilities"] == []
