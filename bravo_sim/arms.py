@@ -21,6 +21,7 @@ import numpy as np
 
 from bravo_sim import parameters as p
 from bravo_sim import parameters_mk2 as k2
+from bravo_sim import scene
 from bravo_sim.errors import UnknownNameError
 
 
@@ -130,9 +131,8 @@ def _jaws_entry(entry: k2.SheetEntry, tool_row: p.DHRow) -> RotatedEntry:
     return RotatedEntry(entry.name, entry.mass, vec(entry.com), tuple(map(tuple, inertia)), entry.volume, vec(entry.cob))
 
 
-MOUNT_Z = -0.038
-"""[m] World z of the mounting face, the vehicle's top (``modelgen.MOUNT_Z``; repeated here so that
-this module does not import the model builder, a test keeps the two equal)."""
+MOUNT_Z = scene.MOUNT_Z
+"""[m] World z of the mounting face, the vehicle's top (:data:`bravo_sim.scene.MOUNT_Z`)."""
 
 MKII_BASE_Z = MOUNT_Z - k2.URDF_BASE_TO_DH_BASE[2]
 """[m] World z of the MKII sheet's base frame, -0.04443 m. The sheet does not say where its base
@@ -158,11 +158,10 @@ def _mk2_pose_from_2020(q, wrap: bool = True) -> tuple[float, ...]:
     return tuple(round(float(x), 6) for x in out)
 
 
-STOWED_2020 = (-3.18, 0.36, 2.17, 2.46, 0.56, 3.14)
-"""[rad] The 2020 model's ``stowed`` keyframe (modelgen.STOWED_POSE, repeated here so that this
-module does not import the model builder; a test keeps the two equal)."""
-READY_2020 = (-math.pi, 2.4, 0.6, 0.0, 0.6, 0.0)
-"""[rad] The 2020 model's ``ready`` keyframe (modelgen.READY_POSE)."""
+STOWED_2020 = scene.STOWED_POSE
+"""[rad] The 2020 model's ``stowed`` keyframe (:data:`bravo_sim.scene.STOWED_POSE`)."""
+READY_2020 = scene.READY_POSE
+"""[rad] The 2020 model's ``ready`` keyframe (:data:`bravo_sim.scene.READY_POSE`)."""
 
 BRAVO7_2020 = ArmParameters(
     name="bravo7_2020",
@@ -250,7 +249,7 @@ def pose_from_2020(q, arm: str | ArmParameters | None = None, wrap: bool = True)
 def base_link_placement(arm: str | ArmParameters | None, mount_z: float) -> tuple[np.ndarray, np.ndarray]:
     """DH frame 0 (body ``base_link``) in the world, 4x4, and the base housing's two ends in it
     (2, 3) [m]: on joint 1's axis from the mounting face at world z = ``mount_z`` up the arm's
-    ``base_housing_height`` (2020: to modelgen.BASE_TOP_Z = 0.040 m)."""
+    ``base_housing_height`` (2020: to scene.BASE_TOP_Z = 0.040 m)."""
     from bravo_sim.kinematics import base_frame  # kinematics imports this module
 
     frame = base_frame(arm)

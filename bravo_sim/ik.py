@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import mink
 import mujoco
 import numpy as np
 
@@ -92,16 +91,30 @@ class InverseKinematics:
         self.angle_tolerance = angle_tolerance
         self.max_iterations = max_iterations
         self.orientation_weight = orientation_weight
-        self.configuration = mink.Configuration(self.model)
         self._qpos = np.array([self.model.joint(n).qposadr[0] for n in ARM_JOINTS])
         self._kinematics = mujoco.MjData(self.model)
         self._kinematics.qpos[:] = self.model.qpos0  # the fingers where tcp_pose puts them
-        jaw_dofs = [int(self.model.joint(n).dofadr[0]) for n in JAW_JOINTS]
-        self._limits = [mink.ConfigurationLimit(self.model)]
-        self._constraints = [mink.DofFreezingTask(self.model, dof_indices=jaw_dofs)]
+        self._mink = None
         self._lower = self.model.jnt_range[[self.model.joint(n).id for n in ARM_JOINTS], 0]
         self._upper = self.model.jnt_range[[self.model.joint(n).id for n in ARM_JOINTS], 1]
         self._limited = self.model.jnt_limited[[self.model.joint(n).id for n in ARM_JOINTS]].astype(bool)
+
+    @property
+    def configuration(self):
+        """mink's Configuration of the model (mink, with qpsolvers and scipy.sparse, is imported
+        on first use: a run whose plan needs no IK solve does not pay for it)."""
+        self._solver()
+        return self._mink[0]
+
+    def _solver(self) -> tuple:
+        """(configuration, limits, constraints, mink), made once."""
+        if self._mink is None:
+            import mink
+
+            jaw_dofs = [int(self.model.joint(n).dofadr[0]) for n in JAW_JOINTS]
+            self._mink = (mink.Configuration(self.model), [mink.ConfigurationLimit(self.model)],
+                          [mink.DofFreezingTask(self.model, dof_indices=jaw_dofs)], mink)
+        return self._mink
 
     def tcp_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(position [m], rotation) of the tcp at joint angles ``q`` [rad]."""
@@ -139,7 +152,7 @@ class InverseKinematics:
         if seed.shape != (6,):
             raise InvalidArgumentError(f"seed must be 6 joint angles [rad], got shape {seed.shape}")
         seed = np.where(self._limited, np.clip(seed, self._lower, self._upper), seed)
-        config = self.configuration
+        config, limits, constraints, mink = self._solver()
         config.update(self._full(seed))
         if target.rotation is not None:
             weights = np.full(3, self.orientation_weight)
@@ -168,7 +181,7 @@ class InverseKinematics:
             if stalled >= 25:
                 break
             velocity = mink.solve_ik(
-                config, [task], dt=1.0, solver="daqp", damping=1e-4, limits=self._limits, constraints=self._constraints
+                config, [task], dt=1.0, solver="daqp", damping=1e-4, limits=limits, constraints=constraints
             )
             config.integrate_inplace(velocity, 1.0)
         reached, _ = self.tcp_pose(config.q[self._qpos])

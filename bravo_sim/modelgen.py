@@ -25,81 +25,12 @@ from bravo_sim.ellipsoid_fluid import FluidCoefficients, cylinder_semi_axes, ell
 from bravo_sim import strip_drag
 from bravo_sim.kinematics import after_joint_rotation, rot_z
 from bravo_sim.strip_theory import cross_flow_force
-
-# --------------------------------------------------------------------------------------
-# Scene layout [A]: everything in metres, world frame = DH frame 0 of the arm, z up.
-# --------------------------------------------------------------------------------------
-
-BASE_HEIGHT_ABOVE_FLOOR = 0.45
-"""[m] Height of DH frame 0 above the tank floor [A]: puts a fish on the floor 0.4 m in
-front of the base well inside the reach with the jaws pointing down."""
-
-FLOOR_Z = -BASE_HEIGHT_ABOVE_FLOOR
-"""[m] World z of the tank floor."""
-
-MOUNT_Z = -0.038
-"""[m] World z of the base housing's mounting face: the URDF puts axis G 78 mm above its
-base_link and the shoulder 67.4 mm above G; DH puts the shoulder 107.4 mm above frame 0, so
-the URDF base (the mounting face) is 0.078 + 0.0674 - 0.1074 = 0.038 m below frame 0 [U]."""
-
-BASE_TOP_Z = 0.040
-"""[m] Top of the base housing: URDF axis G is 78 mm above the mounting face [U]."""
-
-TANK_RADIUS = 4.0
-"""[m] Inner radius of the circular RAS smolt tank [A]: 8 m diameter, the middle of the
-5-15 m range of commercial smolt tanks."""
-
-WATER_DEPTH = 3.0
-"""[m] Water depth [A]; the arm works in the bottom metre, always fully submerged."""
-
-WALL_DISTANCE = 0.65
-"""[m] Distance from the arm's base axis to the plane of the wall patch, along world +x [A]:
-with the 50 mm stand-off the cleaning circle's plane is at x = 0.60 m (see CLEANING_*)."""
-
-WALL_PATCH_Y = 0.25
-"""[m] World y of the wall patch's centre [A]: the tank is placed so that the flat segment
-facing the arm is centred on the cleaning circle."""
-
-CLEANING_STANDOFF = 0.05
-"""[m] Tool centre point to wall during cleaning [A] (a brush between jaws and wall)."""
-
-CLEANING_RADIUS = 0.20
-"""[m] Radius of the cleaning circle [A]: the thesis' 0.5 m is out of reach with the jaws
-normal to the wall. A search over centres (x 0.50-0.60, y 0.15-0.25, z -0.10-0 m) and radii
-for a circle the tool traces all the way round inside every joint range found none at 0.25
-or 0.28 m, one at 0.22 m with only 0.12 rad to the nearest stop, and 0.20 m here with 0.38
-rad (the one-sided ranges of q2, q3, q5 and the forearm roll's stop at q4 = 0 are the
-limit)."""
-
-CLEANING_CENTRE = (WALL_DISTANCE - CLEANING_STANDOFF, WALL_PATCH_Y, 0.0)
-"""[m] World centre of the cleaning circle; it lies off the arm's x axis so that the
-forearm roll works mid-range (on the axis the IK puts q4 on its stop at 0)."""
-
-WALL_SEGMENTS = 48
-"""[-] Flat boxes approximating the circular wall; segment 0 (facing the arm) is the
-cleaning patch, 0.52 m wide."""
-
-WALL_THICKNESS = 0.10
-"""[m]"""
-
-WALL_COLLISION_RANGE = 1.5
-"""[m] Wall segments whose centre is within this distance of the arm's base collide; the
-rest (beyond the arm's 0.9 m reach and away from the fish) are drawn only, which saves
-their collision tests every step."""
-
-FISH_LENGTH, FISH_HEIGHT, FISH_WIDTH = 0.18, 0.044, 0.024
-"""[m] A smolt of about 100 g [A]: 18 cm long, 4.4 cm deep, 2.4 cm wide (ellipsoid)."""
-
-FISH_DENSITY = 1070.0
-"""[kg/m^3] Density of a dead salmonid [A] (fish tissue 1050-1080): slightly negative in
-fresh water, so it rests on the floor."""
-
-FISH_POSITION = (0.42, 0.0)
-"""[m] World (x, y) of the dead fish on the floor [A]."""
-
-TIMESTEP = 0.002
-"""[s] Simulation step [A]. With the Euler integrator (below) the arm was stable at 2 and 4 ms
-in a 1 m/s current under random full-range torques (benchmarks/integrator_check.py)."""
+from bravo_sim.scene import (  # noqa: F401 (the scene's layout, re-exported: modelgen.X as before)
+    BASE_HEIGHT_ABOVE_FLOOR, FLOOR_Z, MOUNT_Z, BASE_TOP_Z, TANK_RADIUS, WATER_DEPTH,
+    WALL_DISTANCE, WALL_PATCH_Y, CLEANING_STANDOFF, CLEANING_RADIUS, CLEANING_CENTRE, WALL_SEGMENTS,
+    WALL_THICKNESS, WALL_COLLISION_RANGE, FISH_LENGTH, FISH_HEIGHT, FISH_WIDTH, FISH_DENSITY,
+    FISH_POSITION, TIMESTEP, READY_POSE, STOWED_POSE,
+)
 
 FINGER_STOP_SOLREF = (2 * TIMESTEP, 1.0)
 """[s], [-] The fingers' stops (0 and 0.5 rad): time constant at MuJoCo's floor of two steps,
@@ -118,14 +49,6 @@ the reflected rotor inertia (0.072 kg m^2 per joint) keeps the drag's time const
 above the step, so the implicit treatment buys no stability. Euler also makes one step
 realise exactly the acceleration mj_inverse was asked for. Cost: a free swing drifts
 9e-3 rad in 1 s against an RK4 reference (implicitfast: 2.8e-3), both first order."""
-
-READY_POSE = (-math.pi, 2.4, 0.6, 0.0, 0.6, 0.0)
-"""[rad] Keyframe "ready": arm raised over the vehicle, clear of it and of itself [A]."""
-
-STOWED_POSE = (-3.18, 0.36, 2.17, 2.46, 0.56, 3.14)
-"""[rad] Keyframe "stowed", where the case studies start [A]: folded in front of the base,
-2 cm clear of everything and 0.15 rad inside every joint range (found by a search for the
-most compact such pose; the DH zero, fully folded, intersects the 80 mm cylinders)."""
 
 _BLACK = "0.22 0.22 0.24 1"
 

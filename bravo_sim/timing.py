@@ -14,12 +14,12 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-import toppra
 
 from bravo_sim import parameters
 from bravo_sim.errors import InfeasiblePathError, InvalidArgumentError
 from bravo_sim.model import ARM_JOINTS, ArmIndex, load_model, model_path
 from bravo_sim.paths import JointPath
+from bravo_sim.toppra_import import toppra
 
 PLANNING_MARGIN = 0.85
 """[-] Fraction of each limit TOPP-RA plans to. Between its gridpoints the limits are

@@ -451,7 +451,30 @@ def console_main(noted: Sequence[int] = ()) -> None:
         code = main(noted=noted)
     finally:
         interrupts.ignore()
+    _quick_exit(code)
     sys.exit(code)
+
+
+def _quick_exit(code: int) -> None:
+    """Exit at once, without the interpreter's teardown (a few hundred ms of module and
+    extension finalisation after a run), once every output is written, closed and flushed.
+
+    Only when no other process depends on this one's orderly exit: Ray (its driver shuts its
+    local instance down at exit) and multiprocessing children (their pools' finalizers) take
+    the ordinary way out.
+    """
+    if "ray" in sys.modules:
+        return
+    multiprocessing = sys.modules.get("multiprocessing")
+    if multiprocessing is not None and multiprocessing.active_children():
+        return
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):  # a closed pipe: nothing more can reach it anyway
+            pass
+    logging.shutdown()
+    os._exit(code)
 
 
 def signal_name(signum: int) -> str:

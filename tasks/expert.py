@@ -17,7 +17,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 import bravo_sim
-from bravo_sim import modelgen
+from bravo_sim import scene
 from bravo_sim.arms import arm_parameters
 from bravo_sim.controllers.inverse_dynamics import Gains, InverseDynamicsController
 from bravo_sim.controllers.models import controller_model
@@ -63,7 +63,7 @@ def cleaning_reference(dt: float, patch: WallPatch | None = None, arm: str = "br
         BravoSimError: The patch cannot be planned, or its approach takes longer than the
             task's approach time.
     """
-    patch = WallPatch(radius=modelgen.CLEANING_RADIUS) if patch is None else patch
+    patch = WallPatch(radius=scene.CLEANING_RADIUS) if patch is None else patch
     plan = _plan("tank_cleaning", patch=patch, arm=arm)
     circle = plan.phases[0]
     approach = _until(plan.trajectory, circle.start)
@@ -147,7 +147,7 @@ class Expert:
         self._k = 0
 
     def _begin(self, observation) -> None:
-        every = int(round(self.dt / modelgen.TIMESTEP))
+        every = int(round(self.dt / scene.TIMESTEP))
         tcp = observation["tcp_position"]
         if self.task == "fish_pickup":
             fish = suite_geometry.fish_from(tcp + observation["to_fish"], observation["fish_orientation"])
@@ -156,11 +156,11 @@ class Expert:
         elif self.task == "tank_cleaning":
             radius = float(np.linalg.norm(observation["to_circle_start"] - observation["to_circle_centre"]))
             patch = suite_geometry.patch_from(tcp + observation["to_circle_centre"], radius)
-            reference = cleaning_reference(modelgen.TIMESTEP, patch, self.arm)
+            reference = cleaning_reference(scene.TIMESTEP, patch, self.arm)
             jaw = np.zeros(len(reference.q))
         else:
             target = observation["tcp_position"] + observation["to_target"]
-            reference = reach_reference(target, modelgen.TIMESTEP, self.arm)
+            reference = reach_reference(target, scene.TIMESTEP, self.arm)
             jaw = np.zeros(len(reference.q))
         q, qd, qdd = reference.q[::every], reference.qd[::every], reference.qdd[::every]
         self._rows = self.controller.feedforward(q, qd, qdd)

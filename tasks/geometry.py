@@ -2,7 +2,7 @@
 tool tasks (the samples the IK branch search follows), and placing them in the plant.
 
 World frame = DH frame 0 of the arm, z up (bravo_sim.modelgen). The tank is a circle of
-radius ``modelgen.TANK_RADIUS`` around ``TANK_CENTRE``, its wall 48 flat segments; the patch
+radius ``scene.TANK_RADIUS`` around ``TANK_CENTRE``, its wall 48 flat segments; the patch
 angle is measured around that centre from world +x (0 rad: the segment facing the arm).
 """
 
@@ -14,12 +14,12 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from bravo_sim import InvalidArgumentError, modelgen
+from bravo_sim import InvalidArgumentError, scene
 from bravo_sim.model import FISH_JOINT
 
-TANK_CENTRE = np.array([modelgen.WALL_DISTANCE - modelgen.TANK_RADIUS, modelgen.WALL_PATCH_Y])
+TANK_CENTRE = np.array([scene.WALL_DISTANCE - scene.TANK_RADIUS, scene.WALL_PATCH_Y])
 """[m] World (x, y) of the tank's axis (as modelgen.tank_xml places it)."""
-SEGMENT_ANGLE = 2 * math.pi / modelgen.WALL_SEGMENTS
+SEGMENT_ANGLE = 2 * math.pi / scene.WALL_SEGMENTS
 """[rad] Angle one flat wall segment spans (7.5 degrees)."""
 
 VEHICLE_FOOTPRINT = ((-0.745, -0.045), (-0.30, 0.30))
@@ -30,7 +30,7 @@ sizes 0.35 x 0.30 m, its front face 45 mm behind the base axis): no fish lies th
 def on_floor(x, y) -> np.ndarray:
     """True where a fish (x, y) [m] (arrays) lies wholly on the free tank floor."""
     x, y = np.asarray(x, float), np.asarray(y, float)
-    inside = np.hypot(x - TANK_CENTRE[0], y - TANK_CENTRE[1]) <= modelgen.TANK_RADIUS - modelgen.FISH_LENGTH / 2
+    inside = np.hypot(x - TANK_CENTRE[0], y - TANK_CENTRE[1]) <= scene.TANK_RADIUS - scene.FISH_LENGTH / 2
     (x0, x1), (y0, y1) = VEHICLE_FOOTPRINT
     return inside & ~((x > x0) & (x < x1) & (y > y0) & (y < y1))
 
@@ -73,15 +73,15 @@ class FishPose:
         yaw: Heading of its long axis from world +x [rad]; pi/2 is the model's default.
     """
 
-    x: float = modelgen.FISH_POSITION[0]
-    y: float = modelgen.FISH_POSITION[1]
+    x: float = scene.FISH_POSITION[0]
+    y: float = scene.FISH_POSITION[1]
     yaw: float = math.pi / 2
 
     def __post_init__(self):
         for name, unit in (("x", "m"), ("y", "m"), ("yaw", "rad")):
             object.__setattr__(self, name, _finite(f"fish {name}", getattr(self, name), unit))
         if not on_floor(self.x, self.y):
-            room = modelgen.TANK_RADIUS - modelgen.FISH_LENGTH / 2
+            room = scene.TANK_RADIUS - scene.FISH_LENGTH / 2
             raise InvalidArgumentError(
                 f"fish at ({self.x:g}, {self.y:g}) m is not on the free tank floor: it must lie within {room:g} m of the "
                 f"tank's centre ({TANK_CENTRE[0]:g}, {TANK_CENTRE[1]:g}) m and not under the vehicle "
@@ -91,7 +91,7 @@ class FishPose:
     @property
     def centre(self) -> np.ndarray:
         """[m] Its centre, lying on the floor."""
-        return np.array([self.x, self.y, modelgen.FLOOR_Z + modelgen.FISH_WIDTH / 2])
+        return np.array([self.x, self.y, scene.FLOOR_Z + scene.FISH_WIDTH / 2])
 
     def grasp_rotations(self, tilt: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """The two tool orientations across its body (jaws down; the second turned pi about
@@ -130,12 +130,12 @@ class WallPatch:
 
     Attributes:
         angle: Around the tank's axis from world +x [rad]; 0 faces the arm.
-        height: World z of the circle's centre [m] (the floor is at modelgen.FLOOR_Z).
+        height: World z of the circle's centre [m] (the floor is at scene.FLOOR_Z).
         radius: Of the circle [m]; None: the largest that fits (scenarios.largest_radius).
     """
 
     angle: float = 0.0
-    height: float = modelgen.CLEANING_CENTRE[2]
+    height: float = scene.CLEANING_CENTRE[2]
     radius: float | None = None
 
     def __post_init__(self):
@@ -143,19 +143,19 @@ class WallPatch:
         object.__setattr__(self, "height", _finite("patch height", self.height, "m"))
         if not -math.pi <= self.angle <= math.pi:
             raise InvalidArgumentError(f"patch angle must be in [-pi, pi] rad around the tank, got {self.angle!r}")
-        top = modelgen.FLOOR_Z + modelgen.WATER_DEPTH
-        if not modelgen.FLOOR_Z < self.height < top:
-            raise InvalidArgumentError(f"patch height must be between the floor ({modelgen.FLOOR_Z:g} m) and the surface ({top:g} m), got {self.height!r}")
+        top = scene.FLOOR_Z + scene.WATER_DEPTH
+        if not scene.FLOOR_Z < self.height < top:
+            raise InvalidArgumentError(f"patch height must be between the floor ({scene.FLOOR_Z:g} m) and the surface ({top:g} m), got {self.height!r}")
         if self.radius is not None:
             radius = _finite("circle radius", self.radius, "m")
-            if not 0 < radius or self.height - radius <= modelgen.FLOOR_Z:
+            if not 0 < radius or self.height - radius <= scene.FLOOR_Z:
                 raise InvalidArgumentError(f"circle radius must be > 0 m and keep the circle above the floor, got {self.radius!r}")
             object.__setattr__(self, "radius", radius)
 
     @property
     def segment(self) -> int:
         """Index of the flat wall segment the patch centre lies on (0..47)."""
-        return int(round(self.angle / SEGMENT_ANGLE)) % modelgen.WALL_SEGMENTS
+        return int(round(self.angle / SEGMENT_ANGLE)) % scene.WALL_SEGMENTS
 
     @property
     def normal(self) -> np.ndarray:
@@ -169,7 +169,7 @@ class WallPatch:
         cleaning stand-off off the segment's inner face, at ``height``."""
         ray = np.array([math.cos(self.angle), math.sin(self.angle)])
         n = self.normal[:2]
-        reach = (modelgen.TANK_RADIUS - modelgen.CLEANING_STANDOFF) / float(ray @ n)
+        reach = (scene.TANK_RADIUS - scene.CLEANING_STANDOFF) / float(ray @ n)
         return np.array([*(TANK_CENTRE + reach * ray), self.height])
 
     def with_radius(self, radius: float) -> WallPatch:
@@ -180,7 +180,7 @@ class WallPatch:
 def draw_patch(model: mujoco.MjModel, patch: WallPatch) -> None:
     """Draw the patch where it is cleaned: the wall segment under it gets the patch's
     material, segment 0 the plain wall's (a swap; the geometry is unchanged)."""
-    names = ["wall_patch", *(f"tank_wall_{i:02d}" for i in range(1, modelgen.WALL_SEGMENTS))]
+    names = ["wall_patch", *(f"tank_wall_{i:02d}" for i in range(1, scene.WALL_SEGMENTS))]
     here, home = model.geom(names[patch.segment]).id, model.geom("wall_patch").id
     model.geom_matid[[here, home]] = model.geom_matid[[home, here]]
 

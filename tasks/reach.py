@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bravo_sim import modelgen
+from bravo_sim import scene
 from bravo_sim.branches import CAUSES, BranchSearchError
 from bravo_sim.tasks.geometry import TANK_CENTRE, VEHICLE_FOOTPRINT, FishPose, WallPatch, on_floor
 from bravo_sim.tasks.scenarios import RADIUS_RANGE, Planner
@@ -241,7 +241,7 @@ def plot(result: ReachMap, directory) -> list:
     ax.add_patch(Rectangle((vx0, vy0), vx1 - vx0, vy1 - vy0, color="#e6c200", alpha=0.8, label="vehicle"))
     ax.add_patch(Circle((0.0, 0.0), 0.04, color="k", label="arm base"))
     t = np.linspace(-0.3, 0.3, 200)
-    ax.plot(TANK_CENTRE[0] + modelgen.TANK_RADIUS * np.cos(t), TANK_CENTRE[1] + modelgen.TANK_RADIUS * np.sin(t), "k-", lw=2, label="tank wall")
+    ax.plot(TANK_CENTRE[0] + scene.TANK_RADIUS * np.cos(t), TANK_CENTRE[1] + scene.TANK_RADIUS * np.sin(t), "k-", lw=2, label="tank wall")
     for colour, name in zip(["#eeeeee", "#f4c27a", "#e07b7b"], CAUSES):
         ax.plot([], [], "s", color=colour, label=f"not reachable: {name}")
     ax.set(xlim=extent[:2], ylim=extent[2:], xlabel="world x [m]", ylabel="world y [m]", aspect="equal",
@@ -254,7 +254,7 @@ def plot(result: ReachMap, directory) -> list:
 
     fig, ax = plt.subplots(figsize=(8, 5))
     for p in result.patches:
-        along = modelgen.TANK_RADIUS * p["angle_rad"]  # [m] arc length along the wall
+        along = scene.TANK_RADIUS * p["angle_rad"]  # [m] arc length along the wall
         if p["radius"]:
             ax.add_patch(Circle((along, p["height_m"]), p["radius"], fill=False, color="tab:green", alpha=0.5))
             ax.plot(along, p["height_m"], "o", color="tab:green")
@@ -262,7 +262,7 @@ def plot(result: ReachMap, directory) -> list:
             ax.plot(along, p["height_m"], "x", color={"out of reach": "0.6", "joint range": "#d08a20", "collision": "#c03030"}[p["cause"]])
     ax.set(aspect="equal", xlabel="along the wall from the patch facing the arm [m]", ylabel="height (world z) [m]",
            title="wall patches: the largest cleaning circle (o + circle), or why none (x: grey reach, orange range, red collision)")
-    ax.axhline(modelgen.FLOOR_Z, color="k")
+    ax.axhline(scene.FLOOR_Z, color="k")
     wall = directory / "reach_wall.png"
     fig.savefig(wall, dpi=110, bbox_inches="tight")
     plt.close(fig)

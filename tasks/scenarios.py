@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import bravo_sim
-from bravo_sim import InvalidArgumentError, UnknownNameError, modelgen
+from bravo_sim import InvalidArgumentError, UnknownNameError, scene
 from bravo_sim.branches import Branch, BranchSearchError, FastIK, best_branch
 from bravo_sim.arms import arm_parameters, pose_from_2020
 from bravo_sim.collision import CollisionChecker
@@ -147,7 +147,7 @@ class Plan:
         fish: Where the fish lies (placed in the plant by :meth:`place`), if the scenario moves it.
         grasp_tilt: How far the jaws lean along the fish at the pick [rad] (0: jaws down; see
             :meth:`Planner.pick`).
-        radius_cut_from: [m] The default circle radius (modelgen.CLEANING_RADIUS) when no radius
+        radius_cut_from: [m] The default circle radius (scene.CLEANING_RADIUS) when no radius
             was asked for and the largest that fits the patch is smaller; None otherwise.
         patch: The wall patch cleaned (drawn in the plant by :meth:`place`), if any.
         seed: The seed the motion planner ran with.
@@ -218,7 +218,7 @@ class Planner:
             same link directions (:func:`bravo_sim.arms.pose_from_2020`).
     """
 
-    def __init__(self, dt: float = modelgen.TIMESTEP, water: bool = True, arm: str = "bravo7_2020"):
+    def __init__(self, dt: float = scene.TIMESTEP, water: bool = True, arm: str = "bravo7_2020"):
         self.dt = dt
         self.arm = arm_parameters(arm).name
         self.ik = InverseKinematics(bravo_sim.load_model(scene="arm", water=False, arm=self.arm))
@@ -320,7 +320,7 @@ class Planner:
         Raises:
             BranchSearchError: Not even the smallest radius fits (with the cause).
         """
-        top = min(RADIUS_RANGE[1], patch.height - modelgen.FLOOR_Z - 0.05)
+        top = min(RADIUS_RANGE[1], patch.height - scene.FLOOR_Z - 0.05)
         radii = np.arange(RADIUS_RANGE[0], top + 1e-9, RADIUS_STEP)
 
         def fits(r: float) -> bool:
@@ -390,8 +390,8 @@ class Planner:
         cut_from = None
         if patch.radius is None:
             default = patch.angle == 0.0 and patch.height == WallPatch().height and self.arm == "bravo7_2020"  # its 0.20 m, measured
-            patch = patch.with_radius(modelgen.CLEANING_RADIUS if default else self.largest_radius(patch))
-            cut_from = modelgen.CLEANING_RADIUS if patch.radius < modelgen.CLEANING_RADIUS else None
+            patch = patch.with_radius(scene.CLEANING_RADIUS if default else self.largest_radius(patch))
+            cut_from = scene.CLEANING_RADIUS if patch.radius < scene.CLEANING_RADIUS else None
         stowed = np.asarray(arm_parameters(self.arm).stowed_pose)
         branch, arc = self.circle_branch(patch, patch.radius)
         circle = JointPath(branch.samples)

@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from bravo_sim import InvalidArgumentError, modelgen
+from bravo_sim import InvalidArgumentError, scene
 from bravo_sim.tasks import placement
 from bravo_sim.tasks.geometry import TANK_CENTRE, FishPose, WallPatch, place_fish
 from bravo_sim.tasks.scenarios import Planner
@@ -69,7 +69,7 @@ def patch_option(patch, random_geometry, arm: str = "bravo7_2020") -> tuple[bool
     """
     draw = _random_geometry(random_geometry, patch, "wall patch")
     if patch is None and (draw or arm == "bravo7_2020"):  # drawn: a placeholder until the first episode draws one
-        return draw, WallPatch(radius=modelgen.CLEANING_RADIUS)
+        return draw, WallPatch(radius=scene.CLEANING_RADIUS)
     patch = WallPatch() if patch is None else patch  # another arm: the largest circle it reaches there
     if not isinstance(patch, WallPatch):
         if np.ndim(patch) != 1 or len(patch) not in (2, 3):
@@ -127,7 +127,7 @@ def draw_circle(physics, patch: WallPatch) -> None:
     the plain wall's) and move the circle's visual-only markers onto its circle."""
     model = physics.model.ptr
     plain, marked = model.material("tank_wall").id, model.material("wall_patch").id
-    for i in range(modelgen.WALL_SEGMENTS):
+    for i in range(scene.WALL_SEGMENTS):
         name = "wall_patch" if i == 0 else f"tank_wall_{i:02d}"
         model.geom_matid[model.geom(name).id] = marked if i == patch.segment else plain
     angles = 2 * np.pi * np.arange(CLEANING_CIRCLE_MARKERS) / CLEANING_CIRCLE_MARKERS
