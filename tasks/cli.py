@@ -223,6 +223,7 @@ def _run(args: argparse.Namespace) -> int:
         import bravo_sim
         from bravo_sim.tasks.video import camera_id, check_video_path
 
+        headless.check_backend()
         check_video_path(args.video)
         camera_id(bravo_sim.load_model(), args.camera)
     pending = None

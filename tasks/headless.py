@@ -11,7 +11,7 @@ from __future__ import annotations
 import ctypes
 import os
 import sys
-from collections.abc import Callable, MutableMapping
+from collections.abc import Callable, Mapping, MutableMapping
 
 HEADLESS_BACKENDS = (("egl", ("libEGL.so.1", "EGL")), ("osmesa", ("libOSMesa.so.8", "libOSMesa.so.6", "OSMesa")))
 """MUJOCO_GL values tried without a display, in order, each with the libraries (file names, then
@@ -58,3 +58,32 @@ def choose_gl_backend(environ: MutableMapping[str, str] | None = None, platform:
             environ["MUJOCO_GL"] = backend
             return backend
     return None
+
+
+_INSTALL = {"egl": "libegl1 libegl-mesa0 libgl1-mesa-dri", "osmesa": "libosmesa6"}
+"""Debian's packages that bring each headless backend's library."""
+
+
+def check_backend(environ: Mapping[str, str] | None = None,
+                  found: Callable[[tuple[str, ...]], bool] = library_found) -> None:
+    """Refuse, before anything renders, a GL backend that cannot work here: ``MUJOCO_GL`` naming
+    a headless backend whose library does not load, GLFW (or no choice) without a display.
+
+    Raises:
+        InvalidArgumentError: Naming the backend, why it cannot render, and the choices.
+    """
+    from bravo_sim.errors import InvalidArgumentError
+
+    environ = os.environ if environ is None else environ
+    backend = environ.get("MUJOCO_GL", "").lower()
+    libraries = dict(HEADLESS_BACKENDS)
+    display = bool(environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY"))
+    choices = "MUJOCO_GL=egl or osmesa (headless, with their libraries), glfw (with a display)"
+    if backend in libraries and not found(libraries[backend]):
+        raise InvalidArgumentError(f"MUJOCO_GL={backend}: its library cannot be loaded (Debian: apt-get install "
+                                   f"{_INSTALL[backend]}); or choose {choices}")
+    if not display and sys.platform.startswith("linux"):
+        if backend == "glfw":
+            raise InvalidArgumentError(f"MUJOCO_GL=glfw needs a display (DISPLAY and WAYLAND_DISPLAY are unset); choose {choices}")
+        if backend == "":
+            raise InvalidArgumentError(f"no display and no headless GL library (EGL, OSMesa) found; choose {choices}")

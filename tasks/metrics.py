@@ -122,7 +122,8 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
         if not held <= FISH_HELD_DISTANCE:
             missed.append(f"fish not held: {1e3 * held:.1f} mm from the tcp > {1e3 * FISH_HELD_DISTANCE:g} mm")
         if not lifted >= FISH_LIFTED_CLEARANCE:
-            missed.append(f"fish not lifted: {1e3 * lifted:.1f} mm < {1e3 * FISH_LIFTED_CLEARANCE:g} mm")
+            shown = round(1e3 * lifted, 1) + 0.0  # + 0.0: no "-0.0"
+            missed.append(f"fish not lifted: {shown:.1f} mm < {1e3 * FISH_LIFTED_CLEARANCE:g} mm")
     if plan.scenario in ("fish_pickup", "tank_cleaning"):
         if not excess <= JOINT_LIMIT_TOLERANCE:
             missed.append(f"joint-range excess {1e3 * excess:.2f} mrad > {1e3 * JOINT_LIMIT_TOLERANCE:g} mrad")

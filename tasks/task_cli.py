@@ -51,6 +51,10 @@ def _check(args: argparse.Namespace) -> None:
         raise InvalidArgumentError(f"--max-current must be in [0, 2] m/s, got {args.max_current}")
     if args.fixed_geometry and args.task == "reach":
         raise InvalidArgumentError("--fixed-geometry applies to fish_pickup and tank_cleaning (reach has no fish or patch)")
+    if args.video:
+        from bravo_sim.tasks import headless
+
+        headless.check_backend()  # before MuJoCo or dm_control import a backend that cannot render
 
 
 def main(args: argparse.Namespace) -> int:

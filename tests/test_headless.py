@@ -58,3 +58,34 @@ def test_the_choice_without_a_display():
         assert choose_gl_backend(env, "linux", found("libEGL.so.1")) is None and env == before
     env = {}
     assert choose_gl_backend(env, "darwin", found("libEGL.so.1")) is None and env == {}
+
+
+@pytest.mark.parametrize("environ, loads, message", [
+    ({"MUJOCO_GL": "osmesa"}, False, "MUJOCO_GL=osmesa: its library cannot be loaded (Debian: apt-get install libosmesa6)"),
+    ({"MUJOCO_GL": "egl"}, False, "MUJOCO_GL=egl: its library cannot be loaded"),
+    ({"MUJOCO_GL": "glfw"}, True, "MUJOCO_GL=glfw needs a display"),
+    ({}, False, "no display and no headless GL library"),
+])
+def test_a_backend_that_cannot_render_is_refused_naming_it_and_the_choices(environ, loads, message):
+    from bravo_sim.errors import InvalidArgumentError
+    from bravo_sim.tasks.headless import check_backend
+
+    with pytest.raises(InvalidArgumentError, match="choose MUJOCO_GL=egl or osmesa") as refused:
+        check_backend(environ, found=lambda libraries: loads)
+    assert message in str(refused.value)
+
+
+def test_a_backend_that_can_render_passes():
+    from bravo_sim.tasks.headless import check_backend
+
+    check_backend({"MUJOCO_GL": "egl"}, found=lambda libraries: True)
+    check_backend({"MUJOCO_GL": "glfw", "DISPLAY": ":0"}, found=lambda libraries: False)
+
+
+def test_a_video_with_a_missing_backend_is_one_line_exit_2_and_no_file(tmp_path):
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    env["MUJOCO_GL"] = "glfw"
+    result = subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli", "task", "reach", "--policy", "zero", "--episodes", "1",
+                             "--video", "v.mp4"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert "MUJOCO_GL=glfw needs a display" in result.stderr and list(tmp_path.iterdir()) == []
