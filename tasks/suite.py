@@ -44,6 +44,8 @@ by 18.1 s at the latest (the fixed fish's by 16 s)."""
 TANK_CLEANING_TIME_LIMIT = APPROACH_TIME + CIRCLE_TIME
 """[s] Tank cleaning episode: the approach, then one turn."""
 DEFAULT_TIME_LIMIT = REACH_TIME_LIMIT
+TIME_LIMITS = {"reach": REACH_TIME_LIMIT, "fish_pickup": FISH_PICKUP_TIME_LIMIT, "tank_cleaning": TANK_CLEANING_TIME_LIMIT}
+"""[s] Each task's default episode length."""
 PIXEL_SIZE = (240, 320)
 """[pixels] (height, width) of the ``pixels`` observation."""
 

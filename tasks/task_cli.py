@@ -67,6 +67,12 @@ def main(args: argparse.Namespace) -> int:
         video.camera_id(bravo_sim.load_model(arm=args.arm), args.camera)  # a bad camera is refused before anything runs
     writer = video.VideoWriter(args.video) if args.video else None
     on_step = None
+    from bravo_sim.tasks.progress import Progress
+    from bravo_sim.tasks.suite import CONTROL_TIMESTEP, TIME_LIMITS
+
+    # On stderr, so that stdout keeps the episodes' lines and the JSON (an episode may end early).
+    progress = Progress(args.episodes * int(round(TIME_LIMITS[args.task] / CONTROL_TIMESTEP)), "step",
+                        f"{args.task} / {args.policy}, {args.episodes} episode(s)" + (" with video" if writer is not None else ""))
     try:
         if writer is not None:
             on_step = _video_steps(writer, args.camera)
@@ -74,8 +80,10 @@ def main(args: argparse.Namespace) -> int:
         kwargs["arm"] = args.arm
         if args.fixed_geometry:
             kwargs["random_geometry"] = False
-        report = expert.run_episodes(args.task, args.policy, args.episodes, args.seed, kwargs, on_step, _say_episode(args.seed))
+        report = expert.run_episodes(args.task, args.policy, args.episodes, args.seed, kwargs, _counting(on_step, progress),
+                                     _say_episode(args.seed))
     finally:
+        progress.close()
         if writer is not None:
             writer.close()
     if writer is not None:
@@ -85,6 +93,18 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report, allow_nan=False))
     return 0
+
+
+def _counting(on_step, progress):
+    """``on_step`` (or nothing) with each step counted by ``progress``."""
+
+    def step(env, time_step) -> None:
+        if not time_step.first():
+            progress.update()
+        if on_step is not None:
+            on_step(env, time_step)
+
+    return step
 
 
 def _say_episode(seed: int):

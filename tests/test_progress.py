@@ -66,3 +66,14 @@ def test_bench_marks_each_missed_target():
     assert len(missed) == 2 and "(robust)" in missed[0] and "planning" in missed[1]
     assert len([line for line in text.splitlines() if line.strip().startswith("ok")]) == len(TARGETS) - 2
     assert "sweep_speedup" not in {t["key"] for t in check_targets({**figures, "sweep_workers": 1})}  # one worker: no speed-up to judge
+
+
+def test_the_task_command_says_how_far_it_is_on_stderr(capsys, monkeypatch):
+    from bravo_sim.tasks import cli, progress
+
+    monkeypatch.setattr(progress, "PLAIN_INTERVAL", 0.0)
+    assert cli.main(["task", "reach", "--policy", "zero", "--episodes", "1", "--max-current", "0"]) == 0
+    captured = capsys.readouterr()
+    told = [line for line in captured.err.splitlines() if line.startswith("bravo-sim: reach / zero, 1 episode(s):")]
+    assert len(told) > 100 and told[-1].split(": ")[-1].startswith("1500/1500 steps (100%)")
+    assert not any("steps (" in line for line in captured.out.splitlines())  # stdout: the episodes and the summary only
