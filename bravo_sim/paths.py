@@ -75,6 +75,10 @@ class LineSegment:
         u = np.asarray(u, float)[..., None]
         return np.asarray(self.start) + u * (np.asarray(self.end) - np.asarray(self.start))
 
+    def as_dict(self) -> dict:
+        """JSON-ready: ``{"line": {"start": [m], "end": [m]}}`` (:func:`curve_from_dict` reads it)."""
+        return {"line": {"start": [float(v) for v in self.start], "end": [float(v) for v in self.end]}}
+
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Distance of points (..., 3) from the segment [m]."""
         a, b = np.asarray(self.start), np.asarray(self.end)
@@ -113,6 +117,12 @@ class CircularArc:
         e2 = np.cross(self.normal, e1)
         return np.asarray(self.centre) + self.radius * (np.cos(angle) * e1 + np.sin(angle) * e2)
 
+    def as_dict(self) -> dict:
+        """JSON-ready: ``{"circle": {"centre": [m], "normal", "radius": m, "start_direction", "sweep": rad}}``."""
+        return {"circle": {"centre": [float(v) for v in self.centre], "normal": [float(v) for v in self.normal],
+                           "radius": float(self.radius), "start_direction": [float(v) for v in self.start_direction],
+                           "sweep": float(self.sweep)}}
+
     def distance(self, points: np.ndarray) -> np.ndarray:
         """Distance of points (..., 3) from the circle (off the plane and off the radius) [m]."""
         rel = points - np.asarray(self.centre)
@@ -120,6 +130,22 @@ class CircularArc:
         in_plane = rel - off_plane[..., None] * np.asarray(self.normal)
         radial = np.linalg.norm(in_plane, axis=-1) - self.radius
         return np.hypot(off_plane, radial)
+
+
+def curve_from_dict(data: dict) -> LineSegment | CircularArc:
+    """The tool path that ``as_dict`` wrote (a run's metrics keep each judged phase's).
+
+    Raises:
+        InvalidArgumentError: Neither a ``line`` nor a ``circle``.
+    """
+    if "line" in data:
+        line = data["line"]
+        return LineSegment(np.asarray(line["start"], float), np.asarray(line["end"], float))
+    if "circle" in data:
+        c = data["circle"]
+        return CircularArc(np.asarray(c["centre"], float), np.asarray(c["normal"], float), float(c["radius"]),
+                           np.asarray(c["start_direction"], float), float(c["sweep"]))
+    raise InvalidArgumentError(f"a tool path is a 'line' or a 'circle', got keys {sorted(data)}")
 
 
 def circular_arc(centre, normal, radius: float, start_direction, sweep: float) -> CircularArc:

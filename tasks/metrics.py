@@ -109,7 +109,8 @@ def compute_metrics(plan, config, plant: mujoco.MjModel, rec, data, fish: int, f
         if phase.curve is None or not mask.any():
             continue
         distance = phase.curve.distance(rec.tcp_pos[mask])
-        phases[phase.name] = {"max_path_error_mm": 1e3 * float(distance.max()), "tolerance_mm": 1e3 * phase.tolerance}
+        phases[phase.name] = {"max_path_error_mm": 1e3 * float(distance.max()), "tolerance_mm": 1e3 * phase.tolerance,
+                              "path": phase.curve.as_dict()}
         if not distance.max() <= phase.tolerance:
             missed.append(f"{phase.name}: max path error {1e3 * distance.max():.1f} mm > {1e3 * phase.tolerance:g} mm")
     result["phases"] = phases

@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 from bravo_sim.errors import LogReadError, OutputPathError, OutputWriteError  # noqa: E402
 from bravo_sim.outputs import describe, make_directories, remove_directories, umask  # noqa: E402
 from bravo_sim.mcap_log import read_log, read_metadata  # noqa: E402
+from bravo_sim.paths import curve_from_dict  # noqa: E402
 from bravo_sim.recording import Recording  # noqa: E402
 from bravo_sim.tasks.metrics import torque_ratio  # noqa: E402
 from bravo_sim.tasks.run_events import PhaseSpan, phase_spans  # noqa: E402
@@ -35,6 +36,7 @@ class Tolerance:
         start: [s] from...
         end: [s] ...to (``start == end``: judged at that instant only).
         phase: The phase it holds over, if it is a phase's.
+        path: That phase's tool path (``bravo_sim.paths`` ``as_dict``), if the metrics keep it.
     """
 
     label: str
@@ -42,14 +44,16 @@ class Tolerance:
     start: float
     end: float
     phase: str | None = None
+    path: dict | None = None
 
 
 def error_tolerances(metrics: dict, phases: tuple[PhaseSpan, ...], start: float, end: float) -> tuple[Tolerance, ...]:
     """The run's success tolerances on the tool, from its metrics (as judged: the tolerances
     come from the plan's phases and the thesis' figures through :func:`compute_metrics`).
 
-    A phase's tolerance bounds the tool's distance from the phase's path, which is never more
-    than the error against the desired point that the plot shows; it holds over the phase's
+    A phase's tolerance bounds the tool's distance from the phase's path (drawn beside the error
+    against the desired point: the two differ by where the tool is along the path, and by the
+    plan's own deviation from it, 0.25 mm at most in the case studies); it holds over the phase's
     span. The thesis replays bound the final error (thesis_pickup) or the largest (thesis_cleaning).
 
     Args:
@@ -63,7 +67,7 @@ def error_tolerances(metrics: dict, phases: tuple[PhaseSpan, ...], start: float,
     for name, phase in (metrics.get("phases") or {}).items():
         span = spans.get(name)
         if span is not None and phase.get("tolerance_mm") is not None:
-            out.append(Tolerance("path tolerance", float(phase["tolerance_mm"]), span.start, span.end, name))
+            out.append(Tolerance("path tolerance", float(phase["tolerance_mm"]), span.start, span.end, name, phase.get("path")))
     thesis = metrics.get("thesis") or {}
     if "thesis_max_error_mm" in thesis:
         out.append(Tolerance("thesis' largest error", float(thesis["thesis_max_error_mm"]), start, end))
@@ -272,11 +276,27 @@ def _tool_path_figure(series: Series, scenario: str, label: str) -> plt.Figure:
     return fig
 
 
+def path_error_mm(series: Series, tolerance: Tolerance) -> tuple[np.ndarray, np.ndarray]:
+    """(times [s], the tool's distance from the phase's path [mm]) over a phase's tolerance span:
+    what the tolerance bounds, as :func:`bravo_sim.tasks.metrics.compute_metrics` judges it (the
+    path as the run's metrics keep it; an older log without it gives no curve).
+    """
+    mask = (series.time >= tolerance.start) & (series.time <= tolerance.end)
+    if tolerance.path is None:
+        return series.time[mask], np.full(int(mask.sum()), np.nan)
+    return series.time[mask], 1e3 * curve_from_dict(tolerance.path).distance(series.tcp[mask])
+
+
 def _error_figure(series: Series, label: str) -> plt.Figure:
     fig, (ax_t, ax_j) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
     _shade(ax_t, series.phases, names=True)
     _shade(ax_j, series.phases)
     ax_t.plot(series.time, series.tcp_error_mm, color="tab:red", label="tool error (to the desired point)")
+    path_label = "distance from the path (what a path tolerance bounds)"
+    for tol in series.tolerances:
+        if tol.phase is not None:
+            ax_t.plot(*path_error_mm(series, tol), color="tab:blue", lw=1.5, label=path_label)
+            path_label = None
     groups: dict[tuple[str, float], list[Tolerance]] = {}  # one legend entry for the phases sharing a bound
     for tol in series.tolerances:
         groups.setdefault((tol.label, tol.mm), []).append(tol)

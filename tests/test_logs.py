@@ -248,3 +248,21 @@ def test_plots_take_the_scenario_from_the_log_not_its_name(cleaning_log, tmp_pat
     assert result.returncode == 0, result.stderr
     assert sorted(p.name for p in (tmp_path / "plots").glob("*.png")) == [
         f"fish_pickup-renamed_{name}.png" for name in ("error", "joints", "tool_path", "torque", "water")]
+
+
+@pytest.mark.parametrize("scenario, config", [
+    ("fish_pickup", RunConfig(current=(0.0, 0.4, 0.0), controller_model="dry")),
+    ("tank_cleaning", RunConfig(current=(0.0, 0.4, 0.0), controller_model="nominal")),
+])
+def test_the_error_plot_draws_the_judged_distance_from_the_path(scenario, config, tmp_path):
+    from bravo_sim.tasks.plots import path_error_mm
+
+    plan = Planner().plan(scenario)
+    result = run(plan, config, tmp_path / "run.mcap")
+    series = Series.from_log(result.log_path)
+    judged = [t for t in series.tolerances if t.phase is not None]
+    assert judged
+    for tol in judged:
+        _, distance = path_error_mm(series, tol)
+        # The same figure the run was judged by (its phases' max path error), from the log alone.
+        assert distance.max() == pytest.approx(result.metrics["phases"][tol.phase]["max_path_error_mm"], abs=1e-6)
