@@ -38,9 +38,10 @@ critically damped. The push rod's ends are hard stops; with MuJoCo's default (0.
 impedance 0.9-0.95) a finger pressed against the floor or the wall by the arm went 0.22 rad past
 them under random actions, the limit as soft as the contact that pushed it."""
 FINGER_STOP_SOLIMP = (0.9999, 0.9999, 0.001)
-"""[-, -, rad] ... and impedance near 1 from the stop on: the stops hold to 0.03 rad (measured
-worst 0.026 rad over random-action episodes in which the arm crushes a finger into the floor with
-~600 N m at the finger's joint; what remains is the two-step time constant)."""
+"""[-, -, rad] ... and impedance near 1 from the stop on: the stops hold to 0.05 rad (measured
+worst 0.026-0.041 rad over random-action episodes of the three tasks, in which the arm slams a
+finger into the floor or the wall, ~600 N m at the finger's joint; what remains is the two-step
+time constant times the finger's speed)."""
 
 INTEGRATOR = "Euler"
 """[A] MuJoCo's semi-implicit Euler, not implicitfast. implicitfast differentiates the

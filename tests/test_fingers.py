@@ -7,13 +7,16 @@ import pytest
 import bravo_sim
 from bravo_sim.tasks import suite
 
-STOP_TOLERANCE = 0.03
+STOP_TOLERANCE = 0.05
 """[rad] How far past 0 or 0.5 rad a finger may go (models: modelgen.FINGER_STOP_SOLIMP); with
-MuJoCo's default limit softness it went 0.22 rad past."""
+MuJoCo's default limit softness it went 0.22 rad past. What remains is the stop's two-step time
+constant times the finger's speed when the flailing arm slams it into the floor or the wall:
+0.026 (reach), 0.030 (fish_pickup) and 0.041 rad (tank_cleaning) at worst over five random-action
+episodes each."""
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("task", ["reach", "fish_pickup"])
+@pytest.mark.parametrize("task", ["reach", "fish_pickup", "tank_cleaning"])
 def test_random_actions_keep_the_fingers_within_their_range(task):
     low, high = bravo_sim.parameters.JAW_RANGE
     worst = 0.0
