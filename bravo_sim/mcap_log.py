@@ -39,6 +39,7 @@ from __future__ import annotations
 import bisect
 import json
 import os
+import stat
 from collections.abc import Callable
 from pathlib import Path
 
@@ -169,8 +170,10 @@ def _open_reader(path: str | Path, stream):
     """An mcap reader of a bravo-sim log, or LogReadError naming what is wrong."""
     from mcap.reader import make_reader
 
-    size = os.fstat(stream.fileno()).st_size
-    if size == 0:
+    info = os.fstat(stream.fileno())
+    if not stat.S_ISREG(info.st_mode):  # a device's size is 0 too: say what it is
+        raise LogReadError(f"{path} is not a regular file (a device, a pipe?), not a bravo-sim log")
+    if info.st_size == 0:
         raise LogReadError(f"{path} is empty, not a bravo-sim log")
     if stream.read(8) != b"\x89MCAP0\r\n":
         raise LogReadError(f"{path} is not an MCAP file (no MCAP magic at its start)")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bravo_sim.errors import InvalidArgumentError
+from bravo_sim import limits
 
 ENCODER_RESOLUTION_14BIT = 2.0 * math.pi / 2**14
 """[rad] 0.38 mrad: a 14-bit absolute encoder on the joint's output [A]. Blueprint Lab
@@ -28,8 +28,8 @@ class EncoderModel:
     """Noise and quantization of the joint-angle readings.
 
     Attributes:
-        noise: Standard deviation of the reading [rad], >= 0.
-        resolution: Quantization step [rad], >= 0 (0: none).
+        noise: Standard deviation of the reading [rad], within [0, limits.ENCODER_MAX_RAD].
+        resolution: Quantization step [rad] (0: none), within the same bounds.
     """
 
     noise: float = 0.0
@@ -37,9 +37,7 @@ class EncoderModel:
 
     def __post_init__(self):
         for name in ("noise", "resolution"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise InvalidArgumentError(f"encoder {name} must be a finite number >= 0 rad, got {value!r}")
+            limits.encoder(name, getattr(self, name))
 
     @property
     def ideal(self) -> bool:

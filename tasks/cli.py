@@ -15,7 +15,7 @@ import math
 import os
 import sys
 
-from bravo_sim import interrupts
+from bravo_sim import interrupts, limits
 from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
 from bravo_sim.tasks import headless
@@ -175,6 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
 def _check_run_arguments(args: argparse.Namespace) -> None:
     """Every check that needs no MuJoCo, before anything heavy is imported."""
     validate_scenario(args.scenario)
+    limits.check_run(args.encoder_noise, args.encoder_resolution, args.fish, args.radius)  # the bounds a grid's runs keep too
     settings = SCENARIOS[args.scenario]
     model = args.controller_model or settings.controller_model
     if args.drag_factor is not None:

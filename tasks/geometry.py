@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from bravo_sim import InvalidArgumentError, modelgen
+from bravo_sim import InvalidArgumentError, limits, modelgen
 from bravo_sim.model import FISH_JOINT
 
 TANK_CENTRE = np.array([modelgen.WALL_DISTANCE - modelgen.TANK_RADIUS, modelgen.WALL_PATCH_Y])
@@ -80,6 +80,7 @@ class FishPose:
     def __post_init__(self):
         for name, unit in (("x", "m"), ("y", "m"), ("yaw", "rad")):
             object.__setattr__(self, name, _finite(f"fish {name}", getattr(self, name), unit))
+        limits.fish_yaw(self.yaw)
         if not on_floor(self.x, self.y):
             room = modelgen.TANK_RADIUS - modelgen.FISH_LENGTH / 2
             raise InvalidArgumentError(
@@ -147,8 +148,8 @@ class WallPatch:
         if not modelgen.FLOOR_Z < self.height < top:
             raise InvalidArgumentError(f"patch height must be between the floor ({modelgen.FLOOR_Z:g} m) and the surface ({top:g} m), got {self.height!r}")
         if self.radius is not None:
-            radius = _finite("circle radius", self.radius, "m")
-            if not 0 < radius or self.height - radius <= modelgen.FLOOR_Z:
+            radius = limits.patch_radius(_finite("circle radius", self.radius, "m"))
+            if self.height - radius <= modelgen.FLOOR_Z:
                 raise InvalidArgumentError(f"circle radius must be > 0 m and keep the circle above the floor, got {self.radius!r}")
             object.__setattr__(self, "radius", radius)
 

@@ -18,6 +18,7 @@ import numpy as np
 
 import bravo_sim
 from bravo_sim import InvalidArgumentError, UnknownNameError, modelgen
+from bravo_sim.limits import PATCH_RADIUS_MAX_M
 from bravo_sim.branches import Branch, BranchSearchError, FastIK, best_branch
 from bravo_sim.arms import arm_parameters, pose_from_2020
 from bravo_sim.collision import CollisionChecker
@@ -76,7 +77,7 @@ the way round [A]: the controller's transients (worst 2.5 mm at the tcp, README)
 bring a joint near a stop."""
 RADIUS_STEP = 0.01
 """[m] Resolution of the largest-radius search."""
-RADIUS_RANGE = (0.05, 0.35)
+RADIUS_RANGE = (0.05, PATCH_RADIUS_MAX_M)
 """[m] Radii the search considers (0.35 m is beyond the arm's reach normal to the wall)."""
 
 MAX_ARC_STEP = 0.15

@@ -19,18 +19,19 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
-import multiprocessing
+import logging
 import os
-import signal
 import sys
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from bravo_sim.errors import BravoSimError, DivergenceError, OutputPathError
+from bravo_sim import errors
+from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError, OutputPathError
 from bravo_sim.outputs import check_output_directory, write_text_atomically
 from bravo_sim.tasks.sweep_grid import RunSpec
+from bravo_sim.tasks.sweep_pool import ATTEMPTS, RUNS_PER_WORKER
 
 MANIFEST = "sweep.json"
 RUNS = "runs"
@@ -65,6 +66,8 @@ class SweepOptions:
             :mod:`bravo_sim.tasks.sweep_ray`).
         logs: Write each run's MCAP log to ``out/logs/<run id>.mcap``.
         force: Reuse a directory made by another grid or model.
+        runs_per_worker: Runs a local worker (Ray: a worker process) does before it is
+            replaced by a fresh one.
     """
 
     out: Path
@@ -73,6 +76,7 @@ class SweepOptions:
     address: str | None = None
     logs: bool = False
     force: bool = False
+    runs_per_worker: int = RUNS_PER_WORKER
 
 
 def _version() -> str:
@@ -101,36 +105,31 @@ def manifest(grid: dict, specs: list[RunSpec]) -> dict:
     return {"bravo_sim_version": _version(), "models": model_hashes(), "grid": grid, "runs": [s.run_id for s in specs]}
 
 
-def prepare(out: Path, record: dict, force: bool) -> dict[str, dict]:
+def prepare(out: Path, record: dict, force: bool, logs: bool = False) -> dict[str, dict]:
     """Make or check the sweep directory; returns the completed runs' records by id.
 
+    Everything is checked (the directory, its manifest, ``logs/`` if asked) before anything is
+    written. What a kill -9 left is cleaned: half-written records and logs. A record marked
+    ``retry`` (an error from outside its run) is not completed: its run is done again.
+
     Raises:
-        OutputPathError: The directory cannot be written.
+        OutputPathError: The directory (or its ``logs/``) cannot be written.
         SweepDirectoryError: It holds another grid's or model's sweep and ``force`` is off.
     """
     out = check_output_directory(out, "sweep")
     runs = out / RUNS
     path = out / MANIFEST
-    if path.exists():
-        try:
-            previous = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            previous = {}
-        same_model = previous.get("models") == record["models"]
-        same_grid = previous.get("grid") == record["grid"]
-        if not (same_model and same_grid):
-            what = "a different grid" if same_model else "different model files"
-            if not force:
-                raise SweepDirectoryError(
-                    f"{out} holds a sweep made by {what}; choose another --out, or --force to reuse it "
-                    "(runs of changed models are discarded)"
-                )
-            if not same_model:
-                for old in runs.glob("*.json"):
-                    old.unlink()
-    runs.mkdir(exist_ok=True)  # only now: a refused directory is left as it was
+    discard_runs = _check_manifest(out, record, force)
+    if logs:
+        check_output_directory(out / LOGS, "logs")
+    # Only now: a refused directory is left as it was.
+    if discard_runs:
+        for old in runs.glob("*.json"):
+            old.unlink()
+    runs.mkdir(exist_ok=True)
     for stale in runs.glob(".*.partial"):  # left by a kill -9 mid-write
         stale.unlink()
+    remove_partial_logs(out / LOGS)
     write_text_atomically(path, json.dumps(record, indent=1, sort_keys=True))
     completed = {}
     wanted = set(record["runs"])
@@ -138,10 +137,40 @@ def prepare(out: Path, record: dict, force: bool) -> dict[str, dict]:
         if file.stem not in wanted:
             continue
         try:
-            completed[file.stem] = json.loads(file.read_text())
+            done = json.loads(file.read_text())
         except (OSError, json.JSONDecodeError):
             file.unlink()  # cannot happen with atomic writes; be safe anyway
+            continue
+        if not done.get("retry"):
+            completed[file.stem] = done
     return completed
+
+
+def _check_manifest(out: Path, record: dict, force: bool) -> bool:
+    """Whether ``out``'s manifest (if any) is this sweep's; returns whether its runs are to be
+    discarded (other model files, reused with ``force``).
+
+    Raises:
+        SweepDirectoryError: Another grid or model, and ``force`` is off.
+    """
+    path = out / MANIFEST
+    if not path.exists():
+        return False
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        previous = {}
+    same_model = previous.get("models") == record["models"]
+    same_grid = previous.get("grid") == record["grid"]
+    if same_model and same_grid:
+        return False
+    what = "a different grid" if same_model else "different model files"
+    if not force:
+        raise SweepDirectoryError(
+            f"{out} holds a sweep made by {what}; choose another --out, or --force to reuse it "
+            "(runs of changed models are discarded)"
+        )
+    return not same_model
 
 
 def make_plans(specs: Iterable[RunSpec]) -> dict:
@@ -179,7 +208,9 @@ def run_one(spec: RunSpec, plan, log_dir: str | None) -> dict:
     Returns:
         The record: run id, parameters, whether its fish or patch was drawn at random,
         status (ok/failed/diverged/error), error, every metric of ``bravo-sim run --json``
-        (its ``fish`` and ``patch``: where they were), wall and CPU time [s], log path.
+        (its ``fish`` and ``patch``: where they were), wall and CPU time [s], log path;
+        ``retry`` (true) on an error from outside the run (:func:`outside_cause`): such a run
+        is not done, and the next invocation runs it again.
     """
     import bravo_sim
     from bravo_sim.tasks.runner import RunConfig, run
@@ -187,6 +218,7 @@ def run_one(spec: RunSpec, plan, log_dir: str | None) -> dict:
     began, cpu = time.perf_counter(), time.process_time()
     record = {"run_id": spec.run_id, **spec.parameters(), "random_geometry": spec.random_geometry}
     metrics: dict = {}
+    retry = False
     try:
         if isinstance(plan, BaseException):
             raise plan  # planning failed for this (scenario, water, arm)
@@ -217,51 +249,77 @@ def run_one(spec: RunSpec, plan, log_dir: str | None) -> dict:
         status, error = "diverged", str(exc)
     except BravoSimError as exc:
         status, error = "error", str(exc)
+        retry = outside_cause(exc)
     except Exception as exc:  # a sweep records a crashing run and goes on
         status, error = "error", f"{type(exc).__name__}: {exc}"
+        retry = outside_cause(exc)
     record.update({k: v for k, v in metrics.items() if k not in ("scenario", "controller", "controller_model", "water", "seed", "turbulence", "drag_model")})
     record.update(status=status, error=error, wall_time_s=time.perf_counter() - began, cpu_time_s=time.process_time() - cpu)
+    if retry:
+        record["retry"] = True
     record.setdefault("log", None)
     return record
 
 
-# Worker side of the local pool: the plans arrive once, through the initializer.
-_PLANS: dict = {}
+def outside_cause(exc: BaseException) -> bool:
+    """Whether a run's error came from outside the run (the disk, the OS, the memory, an
+    output that could not be written), so that the run is to be tried again, rather than from
+    what the run is (a target out of reach, a bad value), which would happen again."""
+    # OutputWriteError (a full disk during the log write) is the runner's; looked up by name
+    # so that this module does not depend on when it arrives.
+    outside = tuple(c for c in (OSError, MemoryError, OutputPathError, getattr(errors, "OutputWriteError", None)) if c)
+    seen = set()
+    while exc is not None and id(exc) not in seen:  # what it was raised from, or during
+        if isinstance(exc, outside):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
-def _init_worker(plans: dict) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides; it terminates the pool
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    try:  # die with the parent, even after its kill -9 (Linux)
-        import ctypes
-
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-    _PLANS.update(plans)
+def lost_record(spec: RunSpec, error: str) -> dict:
+    """The record of a run whose worker was lost (killed, crashed) every time it was tried:
+    status ``error``, and ``retry`` set, since the cause was outside the run."""
+    return {"run_id": spec.run_id, **spec.parameters(), "random_geometry": spec.random_geometry, "status": "error",
+            "error": error, "retry": True, "wall_time_s": 0.0, "cpu_time_s": 0.0, "log": None}
 
 
-def _pool_task(task: tuple[RunSpec, str | None]) -> dict:
-    spec, log_dir = task
-    return run_one(spec, _PLANS[spec.plan_key], log_dir)
+def remove_partial_logs(log_dir: str | os.PathLike | None, run_id: str = "*") -> None:
+    """Remove the temporary files of logs being written (``.RUNID.mcap.*.partial``) that a
+    killed worker left: all of them (``*``), or one run's."""
+    if log_dir is not None:
+        for stale in Path(log_dir).glob(f".{run_id}.mcap.*.partial"):
+            try:
+                stale.unlink()
+            except FileNotFoundError:
+                pass
 
 
-def _local(specs, plans, log_dir, on_done: Callable[[dict], None], options: SweepOptions) -> None:
-    # fork: no re-import per worker (1-2 s each, which would be most of a small sweep's
-    # overhead); this process has started no threads by now. The initializer resets the
-    # signal handlers it inherits. Elsewhere, spawn.
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    context = multiprocessing.get_context(method)
-    pool = context.Pool(options.workers or usable_cores(), initializer=_init_worker, initargs=(plans,), maxtasksperchild=None)
-    try:
-        for record in pool.imap_unordered(_pool_task, [(s, log_dir) for s in specs], chunksize=1):
-            on_done(record)
-        pool.close()
-    except BaseException:
-        pool.terminate()
-        raise
-    finally:
-        pool.join()
+def _planned_run(plans: dict, log_dir: str | None, spec: RunSpec) -> dict:
+    """A pool worker's task: the plans arrive with the worker (inherited on fork)."""
+    return run_one(spec, plans[spec.plan_key], log_dir)
+
+
+def _local(specs, plans, log_dir, on_done: Callable[[dict], None], on_lost, options: SweepOptions) -> None:
+    from bravo_sim.tasks.sweep_pool import run_pool
+
+    task = functools.partial(_planned_run, plans, log_dir)
+    run_pool(specs, task, on_done, on_lost, workers=options.workers or usable_cores(), runs_per_worker=options.runs_per_worker)
+
+
+def _lost_handler(log_dir: str | None, on_done: Callable[[dict], None]) -> Callable[[RunSpec, str, bool], None]:
+    """What to do with a run whose worker was lost: remove its half-written log; once it is
+    given up, record it as an error to retry (:func:`lost_record`)."""
+
+    def on_lost(spec: RunSpec, how: str, given_up: bool) -> None:
+        remove_partial_logs(log_dir, spec.run_id)
+        if given_up:
+            logging.getLogger(__name__).warning("run %s lost its worker again (%s): recorded as an error to retry", spec.run_id, how)
+            on_done(lost_record(spec, f"its worker was lost on each of {ATTEMPTS} attempts (last: {how})"))
+        else:
+            logging.getLogger(__name__).warning("run %s lost its worker (%s): running it again", spec.run_id, how)
+
+    return on_lost
 
 
 @dataclass
@@ -281,12 +339,45 @@ class SweepOutcome:
     wall_time_s: float
 
     @property
+    def to_retry(self) -> int:
+        """Runs that errored for a cause outside them (``retry``): the next invocation runs them again."""
+        return sum(bool(r.get("retry")) for r in self.records)
+
+    @property
     def exit_code(self) -> int:
         """0 all ok, 1 some missed criteria, 3 some diverged or errored."""
         statuses = {r["status"] for r in self.records}
         if statuses & {"diverged", "error"}:
             return 3
         return 1 if statuses - {"ok"} else 0
+
+
+MAX_WORKERS_PER_CORE = 4
+"""Most local workers (processes of the local backend, or CPUs of a new local Ray instance)
+per usable core: runs are CPU-bound, so more only take memory (~120 MB a worker)."""
+
+
+def max_local_workers() -> int:
+    """The most local workers a sweep takes (:data:`MAX_WORKERS_PER_CORE` per usable core)."""
+    return MAX_WORKERS_PER_CORE * usable_cores()
+
+
+def check_workers(workers: int | None, local: bool) -> None:
+    """Refuse a worker count below 1, or (``local``: processes this machine starts) above
+    :func:`max_local_workers`.
+
+    Raises:
+        InvalidArgumentError: Naming the count and the bound.
+    """
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InvalidArgumentError(f"--workers must be an integer >= 1, got {workers!r}")
+    if local and workers > max_local_workers():
+        raise InvalidArgumentError(
+            f"--workers {workers} is more than {MAX_WORKERS_PER_CORE} per usable core ({max_local_workers()} here, "
+            f"{usable_cores()} cores): runs are CPU-bound, more workers only take memory"
+        )
 
 
 def run_sweep(
@@ -299,7 +390,8 @@ def run_sweep(
     """Run every spec not yet done in ``options.out``; write the records as they finish.
 
     The backend is checked first (Ray: the cluster answers), then the directory: bad input
-    of either kind writes nothing.
+    of either kind writes nothing. Local workers (and a new Ray instance's CPUs) are never
+    more than the runs.
 
     Args:
         grid: The grid as given (recorded in ``sweep.json``).
@@ -310,6 +402,7 @@ def run_sweep(
             (e.g. ``local, 2 workers``).
 
     Raises:
+        InvalidArgumentError: A worker count out of bounds (:func:`check_workers`).
         RayUnavailableError, RayAddressError: Before anything is written.
         OutputPathError, SweepDirectoryError: Before anything runs.
         Interrupted: On SIGINT/SIGTERM, after every finished run is on disk.
@@ -318,19 +411,25 @@ def run_sweep(
         from bravo_sim.errors import UnknownNameError
 
         raise UnknownNameError("backend", options.backend, BACKENDS)
+    check_workers(options.workers, local=options.backend == "local" or options.address == "local")
     began = time.perf_counter()
     if options.backend == "ray":
         from bravo_sim.tasks.sweep_ray import connect
 
-        session = connect(options.address, options.workers, usable_cores())
-        where, backend = session.description, functools.partial(session.run, run_one)
+        session = connect(options.address, options.workers, usable_cores(), max_local_workers(), len(specs),
+                          options.runs_per_worker)
+        where, backend = (lambda todo: session.description), functools.partial(session.run, run_one)
     else:
-        session, where = None, f"local, {options.workers or usable_cores()} workers"
+        session = None
+
+        def where(todo: int) -> str:
+            return f"local, {min(options.workers or usable_cores(), todo) or 1} workers"
+
         backend = functools.partial(_local, options=options)
 
-    def start() -> None:
+    def start(todo: int) -> None:
         if announce is not None:
-            announce(where)
+            announce(where(todo))
 
     try:
         return _sweep(grid, specs, options, backend, began, progress, start)
@@ -339,27 +438,30 @@ def run_sweep(
             session.close()
 
 
-def _sweep(grid, specs, options: SweepOptions, backend: Callable, began: float, progress, start: Callable[[], None]) -> SweepOutcome:
-    """:func:`run_sweep` once its backend is ready: ``start`` is called once the directory is."""
+def _sweep(grid, specs, options: SweepOptions, backend: Callable, began: float, progress, start: Callable[[int], None]) -> SweepOutcome:
+    """:func:`run_sweep` once its backend is ready: ``start`` is called with the runs to do once
+    the directory is accepted."""
     out = Path(options.out)
-    done = prepare(out, manifest(grid, specs), options.force)
+    done = prepare(out, manifest(grid, specs), options.force, options.logs)
     todo = [s for s in specs if s.run_id not in done]
-    log_dir = None
-    if options.logs:
-        log_dir = str(check_output_directory(out / LOGS, "logs"))
+    log_dir = str(out / LOGS) if options.logs else None
     runs_dir = out / RUNS
     count = {"n": len(done)}
 
     def on_done(record: dict) -> None:
-        write_text_atomically(runs_dir / f"{record['run_id']}.json", json.dumps(record, sort_keys=True, allow_nan=False))
+        path = runs_dir / f"{record['run_id']}.json"
+        try:
+            write_text_atomically(path, json.dumps(record, sort_keys=True, allow_nan=False))
+        except OSError as exc:
+            raise OutputPathError(f"cannot write run record {path}: {exc.strerror or exc}") from None
         done[record["run_id"]] = record
         count["n"] += 1
         if progress is not None:
             progress(record, count["n"], len(specs))
 
-    start()
+    start(len(todo))
     if todo:
-        backend(todo, make_plans(todo), log_dir=log_dir, on_done=on_done)
+        backend(todo, make_plans(todo), log_dir=log_dir, on_done=on_done, on_lost=_lost_handler(log_dir, on_done))
     records = [done[s.run_id] for s in specs if s.run_id in done]
     return SweepOutcome(records, ran=len(todo), skipped=len(specs) - len(todo), wall_time_s=time.perf_counter() - began)
 

@@ -11,6 +11,8 @@ import sys
 from bravo_sim.errors import InvalidArgumentError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS
 from bravo_sim.tasks.catalog import ARM_NAMES, DRAG_MODEL_NAMES, SCENARIOS
+from bravo_sim.tasks.sweep import MAX_WORKERS_PER_CORE, check_workers
+from bravo_sim.tasks.sweep_grid import MAX_RUNS
 from bravo_sim.tasks.sweep_ray import ADDRESS_FORMS, CONNECT_TIMEOUT_S
 
 FLAG_KEYS = ("scenario", "current", "controller", "controller_model", "drag_factor", "turbulence", "turbulence_time",
@@ -52,8 +54,11 @@ def add_parser(sub, finite, non_negative, positive, seed, path) -> None:
                             f"`ray start` started on this machine, else a new local instance); it must answer within "
                             f"{CONNECT_TIMEOUT_S:g} s, checked before anything is written")
     sweep.add_argument("--workers", type=int, default=None,
-                       help="parallel runs (default: the usable cores; on a running Ray cluster: every CPU it has, "
+                       help="parallel runs (default: the usable cores; never more than the runs to do, nor than "
+                            f"{MAX_WORKERS_PER_CORE} per usable core; on a running Ray cluster: every CPU it has, "
                             "a number caps the runs in flight)")
+    sweep.add_argument("--max-runs", type=int, default=MAX_RUNS, metavar="N",
+                       help=f"refuse a grid of more than N combinations, counted before expanding (default {MAX_RUNS})")
     sweep.add_argument("--logs", action="store_true", help="write each run's MCAP log to DIR/logs/RUNID.mcap")
     sweep.add_argument("--force", action="store_true", help="reuse a directory made by another grid or model")
     sweep.add_argument("--dry-run", action="store_true", help="print the runs and their count, run nothing")
@@ -114,10 +119,11 @@ def main(args: argparse.Namespace) -> int:
 
     from bravo_sim.tasks.sweep_grid import expand
 
+    if args.max_runs < 1:
+        raise InvalidArgumentError(f"--max-runs must be >= 1, got {args.max_runs}")
+    check_workers(args.workers, local=args.backend == "local" or args.address == "local")
     grid = grid_from(args)
-    specs = expand(grid)
-    if args.workers is not None and args.workers < 1:
-        raise InvalidArgumentError(f"--workers must be >= 1, got {args.workers}")
+    specs = expand(grid, max_runs=args.max_runs)
     if args.address is not None and args.backend != "ray":
         raise InvalidArgumentError("--address is for the ray backend: add --backend ray")
     if args.address is not None and not args.address.strip():
@@ -154,10 +160,14 @@ def main(args: argparse.Namespace) -> int:
     print(summary_markdown(summarize(outcome.records), sum(r["wall_time_s"] for r in outcome.records)))
     print(f"{outcome.ran} runs simulated now in {outcome.wall_time_s:.1f} s wall, {outcome.skipped} found done; "
           f"results in {out / 'results.csv'}")
+    if outcome.to_retry:
+        print(f"bravo-sim: {outcome.to_retry} runs failed for a cause outside them (a lost worker, the disk, the OS; "
+              "their error says which): the same command runs them again", file=sys.stderr)
     if args.json:
         counts = {s: sum(r["status"] == s for r in outcome.records) for s in ("ok", "failed", "diverged", "error")}
         print(json.dumps({"out": str(out), "runs": len(specs), "ran": outcome.ran, "skipped": outcome.skipped,
-                          "wall_time_s": outcome.wall_time_s, **counts, "exit_code": outcome.exit_code}, allow_nan=False))
+                          "wall_time_s": outcome.wall_time_s, **counts, "to_retry": outcome.to_retry,
+                          "exit_code": outcome.exit_code}, allow_nan=False))
     return outcome.exit_code
 
 

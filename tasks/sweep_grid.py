@@ -29,10 +29,14 @@ import hashlib
 import itertools
 import json
 import math
+import os
+import reprlib
+import stat
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
+from bravo_sim import limits
 from bravo_sim.errors import InvalidArgumentError, UnknownNameError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
 from bravo_sim.tasks.catalog import ARM_NAMES, DEFAULT_ARM, DRAG_MODEL_NAMES, SCENARIOS
@@ -48,6 +52,22 @@ GRID_KEYS = (
 
 DEFAULT_DIRECTION = (0.0, 1.0, 0.0)
 """The tank's flow past the arm (world +y), as ``bravo-sim run``."""
+
+MAX_GRID_BYTES = 1 << 20
+"""Largest grid file read (1 MiB: some ten thousand explicit runs)."""
+
+MAX_RUNS = 100_000
+"""Most combinations a grid may expand to unless the caller allows more (``--max-runs``):
+counted before expanding, so a grid of millions is refused at once rather than after
+minutes (100 000 runs are some days of one core)."""
+
+_SHOWN = reprlib.Repr()
+_SHOWN.maxstring, _SHOWN.maxother, _SHOWN.maxlist, _SHOWN.maxlevel = 40, 40, 6, 3
+
+
+def _shown(value) -> str:
+    """A value as messages show it: short, whatever its size or nesting."""
+    return _SHOWN.repr(value)
 
 
 _ADDED_LATER = {"fish": None, "patch": None, "drag_model": "ellipsoid", "arm": DEFAULT_ARM}
@@ -148,24 +168,24 @@ def _as_list(key: str, value) -> list:
 
 def _number(key: str, value, minimum: float = 0.0, strict: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise GridError(f"{key} must be finite numbers, got {value!r}")
+        raise GridError(f"{key} must be finite numbers, got {_shown(value)}")
     if value < minimum or (strict and value == minimum):
-        raise GridError(f"{key} must be {'>' if strict else '>='} {minimum:g}, got {value!r}")
+        raise GridError(f"{key} must be {'>' if strict else '>='} {minimum:g}, got {_shown(value)}")
     return float(value)
 
 
 def _choice(key: str, value, valid) -> str:
     if value not in valid:
-        raise UnknownNameError(key.replace("_", " "), str(value), valid)
+        raise UnknownNameError(key.replace("_", " "), value if isinstance(value, str) and len(value) <= 40 else _shown(value), valid)
     return value
 
 
 def _direction(value) -> tuple[float, float, float]:
     if not isinstance(value, (list, tuple)) or len(value) != 3:
-        raise GridError(f"current_direction must be 3 numbers (or a list of such), got {value!r}")
+        raise GridError(f"current_direction must be 3 numbers (or a list of such), got {_shown(value)}")
     d = tuple(_number("current_direction", v, minimum=-math.inf) for v in value)
     if not any(d):
-        raise GridError(f"current_direction must be a non-zero vector, got {list(value)!r}")
+        raise GridError(f"current_direction must be a non-zero vector, got {_shown(list(value))}")
     return d
 
 
@@ -195,9 +215,26 @@ def _triples(key: str, raw) -> list:
             continue
         if not isinstance(value, (list, tuple)) or len(value) != 3:
             what = "x [m], y [m], yaw [rad]" if key == "fish" else "angle [rad], height [m], radius [m] (0: the largest)"
-            raise GridError(f"{key} must be 3 numbers ({what}), \"random\", or a list of such, got {value!r}")
-        out.append(tuple(_number(key, v, minimum=-math.inf) for v in value))
+            raise GridError(f"{key} must be 3 numbers ({what}), \"random\", or a list of such, got {_shown(value)}")
+        triple = tuple(_number(key, v, minimum=-math.inf) for v in value)
+        _check_geometry(key, triple)
+        out.append(triple)
     return out
+
+
+def _check_geometry(key: str, triple: tuple[float, float, float]) -> None:
+    """A fish pose or a wall patch, checked as ``bravo-sim run`` checks ``--fish`` and
+    ``--patch``/``--radius``: the same bounds, the same messages (where an arm can reach is each
+    run's own outcome, found when it is planned)."""
+    from bravo_sim.tasks.geometry import FishPose, WallPatch  # only for a grid that names one
+
+    if key == "fish":
+        limits.check_run(fish=triple)
+        FishPose(*triple)
+    else:
+        radius = triple[2] or None  # 0: the largest that fits
+        limits.check_run(radius=radius)
+        WallPatch(triple[0], triple[1], radius)
 
 
 def _water(value) -> list[bool]:
@@ -205,14 +242,14 @@ def _water(value) -> list[bool]:
         return [True, False]
     if isinstance(value, bool):
         return [value]
-    raise GridError(f"water must be true, false or \"both\", got {value!r}")
+    raise GridError(f"water must be true, false or \"both\", got {_shown(value)}")
 
 
 def _axes(entry: dict, where: str) -> dict[str, list]:
     """Validated value lists per key of one grid or explicit run (None: the default)."""
     unknown = sorted(set(entry) - set(GRID_KEYS))
     if unknown:
-        raise GridError(f"unknown {where} key {unknown[0]!r}; valid: {', '.join(GRID_KEYS)}")
+        raise GridError(f"unknown {where} key {_shown(unknown[0])}; valid: {', '.join(GRID_KEYS)}")
     axes: dict[str, list] = {}
     for key in GRID_KEYS:
         if key not in entry:
@@ -239,8 +276,11 @@ def _axes(entry: dict, where: str) -> dict[str, list]:
         elif key == "seed":
             values = _as_list(key, raw)
             if any(isinstance(v, bool) or not isinstance(v, int) or v < 0 for v in values):
-                raise GridError(f"seed must be integers >= 0, got {raw!r}")
+                raise GridError(f"seed must be integers >= 0, got {_shown(raw)}")
             axes[key] = values
+        elif key in ("encoder_noise", "encoder_resolution"):
+            name = key.removeprefix("encoder_")
+            axes[key] = [limits.encoder(name, _number(key, v)) for v in _as_list(key, raw)]
         else:
             strict = key in ("drag_factor", "turbulence_time")
             axes[key] = [_number(key, v, strict=strict) for v in _as_list(key, raw)]
@@ -313,12 +353,17 @@ def _spec(values: dict, first: dict) -> RunSpec:
     )
 
 
-def expand(grid: dict) -> list[RunSpec]:
+def expand(grid: dict, max_runs: int | None = MAX_RUNS) -> list[RunSpec]:
     """Every run of a grid: the product of its lists, then its explicit ``runs``, without
     duplicates, in a stable order.
 
+    Args:
+        grid: The grid's keys (and ``runs``).
+        max_runs: Most combinations it may have, counted before anything is expanded (None:
+            no bound); see :data:`MAX_RUNS`.
+
     Raises:
-        GridError: Unknown key, bad value, or no runs at all.
+        GridError: Unknown key, bad value, no runs at all, or more than ``max_runs``.
     """
     if not isinstance(grid, dict):
         raise GridError("a grid must be a table of keys")
@@ -326,14 +371,13 @@ def expand(grid: dict) -> list[RunSpec]:
     explicit = grid.pop("runs", [])
     if not isinstance(explicit, list) or not all(isinstance(r, dict) for r in explicit):
         raise GridError("runs must be a list of tables ([[runs]] in TOML)")
+    entries = ([_axes(grid, "grid")] if grid else []) + [_axes(run, f"runs[{i}]") for i, run in enumerate(explicit)]
+    combinations = sum(math.prod(len(values) for values in axes.values()) for axes in entries)
+    if max_runs is not None and combinations > max_runs:
+        raise GridError(f"the grid has {combinations} combinations, more than the limit of {max_runs}: "
+                        "narrow it, or raise the limit with --max-runs")
     specs: list[RunSpec] = []
-    if grid:
-        axes = _axes(grid, "grid")
-        first = {key: values[0] for key, values in axes.items()}
-        for combination in itertools.product(*axes.values()):
-            specs.append(_spec(dict(zip(axes, combination)), first))
-    for i, run in enumerate(explicit):
-        axes = _axes(run, f"runs[{i}]")
+    for axes in entries:
         first = {key: values[0] for key, values in axes.items()}
         for combination in itertools.product(*axes.values()):
             specs.append(_spec(dict(zip(axes, combination)), first))
@@ -344,19 +388,35 @@ def expand(grid: dict) -> list[RunSpec]:
 
 
 def load_grid(path: str | Path) -> dict:
-    """A grid from a TOML file.
+    """A grid from a TOML file: a regular file of at most :data:`MAX_GRID_BYTES`.
 
     Raises:
-        GridError: Missing, unreadable or malformed file (naming the file and the line).
+        GridError: Missing, unreadable, not a regular file (a device, a pipe), too large, too
+            deeply nested or malformed (naming the file, and the line where TOML says).
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        # Non-blocking: opening a named pipe would otherwise wait for a writer.
+        with open(os.open(path, os.O_RDONLY | os.O_NONBLOCK), "rb") as stream:
+            mode = os.fstat(stream.fileno()).st_mode
+            if stat.S_ISDIR(mode):
+                raise IsADirectoryError
+            if not stat.S_ISREG(mode):
+                raise GridError(f"grid file {path} is not a regular file (a device, a pipe or a socket?)")
+            data = stream.read(MAX_GRID_BYTES + 1)
     except FileNotFoundError:
         raise GridError(f"no grid file at {path}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GridError(f"cannot read grid file {path}: {exc}") from None
+    except IsADirectoryError:
+        raise GridError(f"grid file {path} is a directory, not a TOML file") from None
+    except OSError as exc:
+        raise GridError(f"cannot read grid file {path}: {exc.strerror or exc}") from None
+    if len(data) > MAX_GRID_BYTES:
+        raise GridError(f"grid file {path} is larger than {MAX_GRID_BYTES // 1024} KiB: not a grid")
     try:
-        return tomllib.loads(text)
+        return tomllib.loads(data.decode("utf-8"))
+    except UnicodeDecodeError as exc:
+        raise GridError(f"cannot read grid file {path}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
         raise GridError(f"{path}: malformed TOML: {exc}") from None
+    except RecursionError:
+        raise GridError(f"{path}: its arrays or tables are nested too deeply to be a grid") from None

@@ -31,6 +31,7 @@ import time
 from collections.abc import Callable
 
 from bravo_sim.errors import BravoSimError, InvalidArgumentError
+from bravo_sim.tasks.sweep_pool import ATTEMPTS
 
 CONNECT_TIMEOUT_S = 15.0
 """[s] How long a Ray cluster has to answer (TCP, then Ray's own handshake) before the sweep
@@ -139,6 +140,11 @@ def probe(address: str | None, timeout: float = CONNECT_TIMEOUT_S) -> tuple[str,
     return str(answer["address"]), float(answer["cpus"])
 
 
+WAIT_S = 0.25
+"""[s] Longest single wait on Ray: signals are taken between waits, never inside Ray's own
+code (a Ctrl-C there ends in Ray's internal check failure and a C++ stack dump)."""
+
+
 class RaySession:
     """A connection to Ray for one sweep (see :func:`connect`); :meth:`close` disconnects, and
     stops the instance if it started one.
@@ -147,36 +153,84 @@ class RaySession:
         description: Where the runs go, in words (for the sweep's first line).
     """
 
-    def __init__(self, ray, description: str, in_flight: int | None, connected_here: bool):
+    def __init__(self, ray, description: str, in_flight: int | None, connected_here: bool, runs_per_worker: int):
         self._ray, self.description, self._in_flight, self._connected_here = ray, description, in_flight, connected_here
+        self._runs_per_worker = runs_per_worker
 
-    def run(self, task: Callable, specs: list, plans: dict, log_dir: str | None, on_done: Callable[[dict], None]) -> None:
+    def run(self, task: Callable, specs: list, plans: dict, log_dir: str | None, on_done: Callable[[dict], None],
+            on_lost: Callable[[object, str, bool], None]) -> None:
         """Run ``task(spec, plan, log_dir)`` for every spec as a Ray task; ``on_done`` gets each
-        record as it arrives (plans are put in the object store once each)."""
+        record as it arrives (plans are put in the object store once each).
+
+        A task whose worker dies is run once more by Ray (``max_retries``); if that one is lost
+        too, ``on_lost(spec, what Ray said, True)`` is called and the sweep goes on. A worker
+        process is replaced after ``runs_per_worker`` runs (``max_calls``).
+
+        Raises:
+            Interrupted: On SIGINT/SIGTERM, taken between waits; the tasks in flight are cancelled.
+        """
+        from bravo_sim import interrupts
+
         ray = self._ray
-        refs = {key: ray.put(plan) for key, plan in plans.items()}
-        remote = ray.remote(num_cpus=1, max_retries=0)(task)
+        with interrupts.deferred():
+            refs = {key: ray.put(plan) for key, plan in plans.items()}
+        remote = ray.remote(num_cpus=1, max_retries=ATTEMPTS - 1, max_calls=self._runs_per_worker)(task)
         queue = iter(specs)
-        pending = [remote.remote(s, refs[s.plan_key], log_dir) for s in itertools.islice(queue, self._in_flight or len(specs))]
+        running: dict = {}
+
+        def submit(spec) -> None:
+            with interrupts.deferred():
+                running[remote.remote(spec, refs[spec.plan_key], log_dir)] = spec
+
+        for spec in itertools.islice(queue, self._in_flight or len(specs)):
+            submit(spec)
         try:
-            while pending:
-                done, pending = ray.wait(pending, num_returns=1)
-                spec = next(queue, None)  # one more in flight for each that finished
-                if spec is not None:
-                    pending.append(remote.remote(spec, refs[spec.plan_key], log_dir))
-                on_done(ray.get(done[0]))
+            while running:
+                with interrupts.deferred():
+                    done, _ = ray.wait(list(running), num_returns=1, timeout=WAIT_S)
+                    if not done:
+                        continue
+                    spec = running.pop(done[0])
+                    try:
+                        record = ray.get(done[0])
+                    except ray.exceptions.RayError as exc:  # its worker (or node) was lost, on each attempt
+                        record = None
+                        lost = f"{type(exc).__name__}: {_one_line(exc)[:200]}"
+                following = next(queue, None)  # one more in flight for each that finished
+                if following is not None:
+                    submit(following)
+                if record is None:
+                    on_lost(spec, lost, True)
+                else:
+                    on_done(record)
         except BaseException:
-            for ref in pending:
-                ray.cancel(ref, force=True)
+            with interrupts.deferred():  # a second Ctrl-C does not leave tasks running
+                for ref in running:
+                    ray.cancel(ref, force=True)
             raise
 
     def close(self) -> None:
         """Disconnect (a running cluster goes on; an instance started here stops)."""
         if self._connected_here:
-            self._ray.shutdown()
+            from bravo_sim import interrupts
+
+            with interrupts.deferred():
+                self._ray.shutdown()
 
 
-def connect(address: str | None, workers: int | None, new_instance_cpus: int) -> RaySession:
+def _init(ray, **kwargs) -> None:
+    """``ray.init``, keeping this process's own SIGTERM handler (Ray's would exit 15 at once,
+    with no partial report)."""
+    previous = signal.getsignal(signal.SIGTERM)
+    try:
+        ray.init(**kwargs, **_INIT)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def connect(address: str | None, workers: int | None, new_instance_cpus: int, max_new_instance_cpus: int,
+            runs: int, runs_per_worker: int) -> RaySession:
     """Connect to Ray, or start a local instance, before the sweep writes anything.
 
     Args:
@@ -184,20 +238,28 @@ def connect(address: str | None, workers: int | None, new_instance_cpus: int) ->
         workers: Parallel runs: a new instance's CPUs, or a cap on the runs in flight on a
             running cluster; None: ``new_instance_cpus``, or every CPU of the cluster.
         new_instance_cpus: CPUs of a new local instance when ``workers`` is None.
+        max_new_instance_cpus: Most CPUs a new local instance may be given.
+        runs: The sweep's runs: a new instance gets no more CPUs than that.
+        runs_per_worker: Runs a Ray worker process does before it is replaced.
 
     Raises:
         RayUnavailableError: Ray is not installed.
         RayAddressError: No usable cluster (see :func:`probe`), or a local instance that
             cannot start.
+        InvalidArgumentError: More workers than a new local instance may have.
     """
     ray = _import_ray()
     if ray.is_initialized():  # the caller's own connection: use it as it is, leave it open
-        return RaySession(ray, "ray, the caller's connection", None, connected_here=False)
+        return RaySession(ray, "ray, the caller's connection", None, False, runs_per_worker)
     if address in (None, "local"):
         cpus = workers or new_instance_cpus
+        if cpus > max_new_instance_cpus:
+            raise InvalidArgumentError(f"--workers {cpus} is more than a new local Ray instance may have here "
+                                       f"({max_new_instance_cpus}: runs are CPU-bound, more only take memory)")
+        cpus = max(1, min(cpus, runs))
         try:
-            ray.init(address=address, num_cpus=cpus, **_INIT)
-            return RaySession(ray, f"ray, a new local instance of {cpus} CPUs", None, connected_here=True)
+            _init(ray, address=address, num_cpus=cpus)
+            return RaySession(ray, f"ray, a new local instance of {cpus} CPUs", None, True, runs_per_worker)
         except ValueError as exc:
             # Ray refuses a CPU count before it connects to a running cluster: the one its
             # resolution found (RAY_ADDRESS or `ray start`), to be probed like any other.
@@ -207,11 +269,11 @@ def connect(address: str | None, workers: int | None, new_instance_cpus: int) ->
             raise RayAddressError(f"cannot start a local Ray instance: {_one_line(exc)}") from None
     found, cpus = probe(address)
     try:
-        ray.init(address=address, **_INIT)
+        _init(ray, address=address)
     except Exception as exc:  # it answered the probe a moment ago
         raise RayAddressError(f"cannot use Ray at {_where(address)}: {_one_line(exc)}") from None
     limit = f", {workers} runs in flight" if workers else ""
-    return RaySession(ray, f"ray cluster at {found}, {cpus:g} CPUs{limit}", workers, connected_here=True)
+    return RaySession(ray, f"ray cluster at {found}, {cpus:g} CPUs{limit}", workers, True, runs_per_worker)
 
 
 def _one_line(exc: BaseException) -> str:

@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 import bravo_sim
+from bravo_sim import limits
 from bravo_sim.errors import DivergenceError
 from bravo_sim.mujoco_warnings import BAD_STATE_WARNINGS
 from bravo_sim.strip_theory import strip_drag_generalized_forces
@@ -70,11 +71,13 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
     Args:
         speed: Current speed [m/s].
         direction: Current direction, world frame.
-        duration: Simulated time [s], > 0.
+        duration: Simulated time [s], within (0, limits.WATER_DURATION_MAX_S].
         arm: ``bravo_sim.ARMS``.
+
+    Raises:
+        InvalidArgumentError: A duration out of bounds.
     """
-    if not duration > 0:
-        raise bravo_sim.InvalidArgumentError(f"duration must be > 0 s, got {duration!r}")
+    limits.water_duration(duration)
     current = bravo_sim.current_velocity(speed, direction)
     plant = bravo_sim.load_model(current=current, arm=arm)
     dry = bravo_sim.load_model(water=False, contacts=False, arm=arm)
