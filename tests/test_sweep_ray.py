@@ -203,3 +203,124 @@ def test_a_refused_directory_is_refused_before_the_sweep_is_announced(tmp_path):
         "(runs of changed models are discarded)"
     ]
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [MANIFEST]
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (Ray's workers are the raylet's children, not the driver's)."""
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, frontier = [], [pid]
+    while frontier:
+        parent = frontier.pop()
+        children = [p for p, pp in parents.items() if pp == parent]
+        found += children
+        frontier += children
+    return found
+
+
+def _ray_task_workers(pid: int) -> list[int]:
+    """The Ray workers below ``pid`` running a sweep's run (their title: ``ray::run_one``)."""
+    out = []
+    for child in _descendants(pid):
+        try:
+            if Path(f"/proc/{child}/cmdline").read_bytes().startswith(b"ray::run_one"):
+                out.append(child)
+        except OSError:
+            continue
+    return out
+
+
+def _sweep_until_records(argv, env, cwd, records: int):
+    proc = subprocess.Popen([sys.executable, "-m", "bravo_sim.tasks.cli", "sweep", *argv], cwd=cwd, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    began = time.monotonic()
+    while len(list((Path(cwd) / "o" / "runs").glob("*.json"))) < records:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - began < 180
+        time.sleep(0.05)
+    return proc
+
+
+FOUR = ["--scenario", "tank_cleaning", "--current", "0.3", "--turbulence", "0.1", "--seed", "0", "1", "2", "3"]
+
+
+@pytest.mark.slow
+def test_kill_9_of_a_ray_worker_mid_sweep_has_ray_run_it_again(ray_env, tmp_path):
+    proc = _sweep_until_records([*FOUR, "--backend", "ray", "--address", "local", "--workers", "2", "--out", "o", "--json"],
+                                ray_env, tmp_path, 1)
+    try:
+        began = time.monotonic()
+        while not (workers := _ray_task_workers(proc.pid)):
+            assert time.monotonic() - began < 60, "no Ray worker running a run"
+            time.sleep(0.05)
+        os.kill(workers[0], signal.SIGKILL)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _reap(ray_env["RAY_TMPDIR"])
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "WorkerCrashedError" not in err
+    report = json.loads(out.splitlines()[-1])
+    assert report["ran"] == 4 and report["ok"] == 4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_mid_ray_sweep_exits_as_documented_with_the_partial_report(ray_env, tmp_path, signum, code):
+    proc = _sweep_until_records([*FOUR, "--backend", "ray", "--address", "local", "--workers", "1", "--out", "o"],
+                                ray_env, tmp_path, 1)
+    try:
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _reap(ray_env["RAY_TMPDIR"])
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and "Check failed" not in err and "*** " not in err, err
+    assert err.strip().splitlines()[-1] == f"bravo-sim: interrupted by {signal.Signals(signum).name}"
+    kept = len(list((tmp_path / "o" / "runs").glob("*.json")))
+    assert f"sweep interrupted; {kept} of 4 runs done and kept in o" in err
+    with open(tmp_path / "o" / "results.csv") as stream:
+        assert len(stream.read().strip().splitlines()) == 1 + kept
+
+
+@pytest.mark.slow
+def test_a_ray_task_lost_twice_is_handed_back_and_the_others_finish(ray_env, monkeypatch, tmp_path):
+    from bravo_sim.tasks.sweep_ray import connect
+
+    for key, value in ray_env.items():
+        monkeypatch.setenv(key, value)
+    marker = str(tmp_path / "killed-once")
+
+    def task(item, plan, log_dir):  # a closure: Ray ships it by value
+        import os as os_
+        import signal as signal_
+
+        if item == "once" and not os_.path.exists(marker):
+            open(marker, "w").close()
+            os_.kill(os_.getpid(), signal_.SIGKILL)
+        if item == "always":
+            os_.kill(os_.getpid(), signal_.SIGKILL)
+        return {"item": item, "plan": plan}
+
+    class Spec(str):
+        plan_key = "p"
+
+    done, lost = [], []
+    session = connect("local", 2, 2, 2, 3, 25)
+    try:
+        session.run(task, [Spec("fine"), Spec("once"), Spec("always")], {"p": "the plan"}, None, done.append,
+                    lambda spec, how, given_up: lost.append((str(spec), given_up, how)))
+    finally:
+        session.close()
+        _reap(ray_env["RAY_TMPDIR"])
+    assert sorted(d["item"] for d in done) == ["fine", "once"] and {d["plan"] for d in done} == {"the plan"}
+    assert [(spec, given_up) for spec, given_up, _ in lost] == [("always", True)]
+    assert lost[0][2].startswith(("WorkerCrashedError", "RayTaskError", "NodeDiedError"))
