@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from bravo_sim.tasks.metrics import WALL_CLOCK_KEYS
+from bravo_sim.tasks.sweep_ray import CONNECT_TIMEOUT_S
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -125,6 +126,11 @@ def test_a_running_cluster_is_found_and_used(ray_cluster, tmp_path):
     assert physics[0] == physics[1] and len(physics[0]) == 2
 
 
+def _listening(port: int) -> bool:
+    with socket.socket() as probe:
+        return probe.connect_ex(("127.0.0.1", port)) == 0
+
+
 def _gcs_servers_running() -> bool:
     """Any Ray cluster on this machine (`auto` would fall back to it)."""
     for comm in Path("/proc").glob("[0-9]*/comm"):
@@ -142,6 +148,7 @@ def _gcs_servers_running() -> bool:
         ("127.0.0.1:1", "no Ray cluster at 127.0.0.1:1: connection refused"),
         ("garbage", "cannot use Ray at garbage: Invalid address format"),
         ("ray://127.0.0.1:1", "no Ray cluster at ray://127.0.0.1:1: connection refused"),
+        ("ray://127.0.0.1:10001", "no Ray cluster at ray://127.0.0.1:10001: connection refused"),  # Ray Client's port
         ("auto", "cannot use Ray at auto: Could not find any running Ray instance"),
         ("", "--address must not be empty; it takes auto, local, HOST:PORT or ray://HOST:PORT"),
     ],
@@ -150,7 +157,11 @@ def _gcs_servers_running() -> bool:
 def test_a_bad_address_is_one_line_exit_2_and_writes_nothing(ray_env, tmp_path, address, message):
     if address == "auto" and _gcs_servers_running():
         pytest.skip("a Ray cluster runs on this machine: `auto` would find it")
+    if address.endswith(":10001") and _listening(10001):
+        pytest.skip("something listens on port 10001 here")
+    began = time.monotonic()
     result = _sweep(*SMALL, "--backend", "ray", "--address", address, "--out", "o", env=ray_env, cwd=tmp_path, timeout=60)
+    assert time.monotonic() - began < CONNECT_TIMEOUT_S + 15  # bounded: the check's limit and a start-up
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"bravo-sim: error: {message}"), result.stderr
