@@ -319,19 +319,22 @@ def test_a_ray_task_lost_twice_is_handed_back_and_the_others_finish(ray_env, mon
             os_.kill(os_.getpid(), signal_.SIGKILL)
         if item == "always":
             os_.kill(os_.getpid(), signal_.SIGKILL)
-        return {"item": item, "plan": plan}
+        return {"item": item, "plan": plan, "pid": os_.getpid()}
 
     class Spec(str):
         plan_key = "p"
 
     done, lost = [], []
-    session = connect("local", 2, 2, 2, 3, 25)
+    fine = [Spec(f"fine{i}") for i in range(5)]
+    session = connect("local", 2, 2, 2, 7, 2)  # a worker process replaced after 2 runs
     try:
-        session.run(task, [Spec("fine"), Spec("once"), Spec("always")], {"p": "the plan"}, None, done.append,
+        session.run(task, [*fine, Spec("once"), Spec("always")], {"p": "the plan"}, None, done.append,
                     lambda spec, how, given_up: lost.append((str(spec), given_up, how)))
     finally:
         session.close()
         _reap(ray_env["RAY_TMPDIR"])
-    assert sorted(d["item"] for d in done) == ["fine", "once"] and {d["plan"] for d in done} == {"the plan"}
+    assert sorted(d["item"] for d in done) == [*map(str, fine), "once"] and {d["plan"] for d in done} == {"the plan"}
+    per_process = [sum(d["pid"] == pid for d in done) for pid in {d["pid"] for d in done}]
+    assert max(per_process) <= 2
     assert [(spec, given_up) for spec, given_up, _ in lost] == [("always", True)]
     assert lost[0][2].startswith(("WorkerCrashedError", "RayTaskError", "NodeDiedError"))
