@@ -479,6 +479,7 @@ def progress_printer(stream=None) -> tuple[Callable[[dict, int, int], None], Cal
 
         def update(record, done, total):
             if bar["bar"] is None:
+                tqdm.monitor_interval = 0  # no monitor thread: workers are forked all along the sweep
                 bar["bar"] = tqdm(total=total, initial=done - 1, unit="run", file=stream, dynamic_ncols=True)
             failures["n"] += record["status"] != "ok"
             bar["bar"].set_postfix(failed=failures["n"], refresh=False)

@@ -179,7 +179,8 @@ def test_summary_counts_against_hand_counts():
 
 
 @pytest.mark.slow
-def test_sigterm_mid_sweep_keeps_every_finished_run_and_reports_them(tmp_path):
+@pytest.mark.parametrize("signum, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_sigterm_mid_sweep_keeps_every_finished_run_and_reports_them(tmp_path, signum, code):
     argv = [sys.executable, "-m", "bravo_sim.tasks.cli", "sweep", "--scenario", "tank_cleaning", "--current", "0.3",
             "--seed", *map(str, range(8)), "--turbulence", "0.1", "--workers", "1", "--out", str(tmp_path)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONPATH": ROOT})
@@ -188,9 +189,9 @@ def test_sigterm_mid_sweep_keeps_every_finished_run_and_reports_them(tmp_path):
         assert proc.poll() is None, proc.communicate()
         assert time.monotonic() - began < 120
         time.sleep(0.05)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err
+    assert proc.returncode == code, err
     assert "Traceback" not in err and "sweep interrupted" in err
     kept = len(list((tmp_path / "runs").glob("*.json")))
     with open(tmp_path / "results.csv") as stream:
