@@ -1,12 +1,14 @@
-"""Headless batch simulation: run a grid of :class:`bravo_sim.tasks.sweep_grid.RunSpec` on a local
-process pool or on Ray, resumable and crash-safe.
+"""Headless batch simulation: run a grid of :class:`bravo_sim.tasks.sweep_grid.RunSpec` on local
+worker processes (:mod:`bravo_sim.tasks.sweep_pool`) or on Ray, resumable and crash-safe.
 
 * Plans depend only on the scenario and its planning model, so each distinct plan is made
-  once, in this process, and shipped to the workers (pool initializer, or ``ray.put``).
+  once, in this process, and shipped to the workers (inherited by the worker processes, or
+  ``ray.put``).
 * Every finished run is one JSON file ``runs/<run id>.json``, written by this process as
   the result arrives (temporary file, fsync, atomic rename): Ctrl-C, SIGTERM or kill -9 at
   any moment loses only runs still in flight, and leaves no half-written record. A re-run
-  into the same directory skips the runs it finds there.
+  into the same directory skips the runs it finds there, except those that failed for a
+  cause outside them (``retry``: a worker lost twice, an output that could not be written).
 * ``sweep.json`` records the bravo-sim version, the model files' hashes and the grid; a
   directory made by another grid or model is refused (or, with ``force``, reused for the
   runs whose ids and model still match).

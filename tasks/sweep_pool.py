@@ -148,7 +148,7 @@ def run_pool(
                     try:
                         result = worker.conn.recv()
                     except (EOFError, OSError):
-                        result = None  # died mid-send: as if it died running
+                        pass  # it died before or while sending: as if it died running
                     else:
                         worker.task, worker.runs = None, worker.runs + 1
                         on_done(result)
