@@ -17,6 +17,7 @@ from pathlib import Path
 import pytest
 
 from bravo_sim.tasks.metrics import WALL_CLOCK_KEYS
+from bravo_sim.tasks.sweep_ray import CONNECT_TIMEOUT_S
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -125,6 +126,11 @@ def test_a_running_cluster_is_found_and_used(ray_cluster, tmp_path):
     assert physics[0] == physics[1] and len(physics[0]) == 2
 
 
+def _listening(port: int) -> bool:
+    with socket.socket() as probe:
+        return probe.connect_ex(("127.0.0.1", port)) == 0
+
+
 def _gcs_servers_running() -> bool:
     """Any Ray cluster on this machine (`auto` would fall back to it)."""
     for comm in Path("/proc").glob("[0-9]*/comm"):
@@ -142,6 +148,7 @@ def _gcs_servers_running() -> bool:
         ("127.0.0.1:1", "no Ray cluster at 127.0.0.1:1: connection refused"),
         ("garbage", "cannot use Ray at garbage: Invalid address format"),
         ("ray://127.0.0.1:1", "no Ray cluster at ray://127.0.0.1:1: connection refused"),
+        ("ray://127.0.0.1:10001", "no Ray cluster at ray://127.0.0.1:10001: connection refused"),  # Ray Client's port
         ("auto", "cannot use Ray at auto: Could not find any running Ray instance"),
         ("", "--address must not be empty; it takes auto, local, HOST:PORT or ray://HOST:PORT"),
     ],
@@ -150,7 +157,11 @@ def _gcs_servers_running() -> bool:
 def test_a_bad_address_is_one_line_exit_2_and_writes_nothing(ray_env, tmp_path, address, message):
     if address == "auto" and _gcs_servers_running():
         pytest.skip("a Ray cluster runs on this machine: `auto` would find it")
+    if address.endswith(":10001") and _listening(10001):
+        pytest.skip("something listens on port 10001 here")
+    began = time.monotonic()
     result = _sweep(*SMALL, "--backend", "ray", "--address", address, "--out", "o", env=ray_env, cwd=tmp_path, timeout=60)
+    assert time.monotonic() - began < CONNECT_TIMEOUT_S + 15  # bounded: the check's limit and a start-up
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"bravo-sim: error: {message}"), result.stderr
@@ -203,3 +214,127 @@ def test_a_refused_directory_is_refused_before_the_sweep_is_announced(tmp_path):
         "(runs of changed models are discarded)"
     ]
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == [MANIFEST]
+
+
+def _descendants(pid: int) -> list[int]:
+    """Every process below ``pid`` (Ray's workers are the raylet's children, not the driver's)."""
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, frontier = [], [pid]
+    while frontier:
+        parent = frontier.pop()
+        children = [p for p, pp in parents.items() if pp == parent]
+        found += children
+        frontier += children
+    return found
+
+
+def _ray_task_workers(pid: int) -> list[int]:
+    """The Ray workers below ``pid`` running a sweep's run (their title: ``ray::run_one``)."""
+    out = []
+    for child in _descendants(pid):
+        try:
+            if Path(f"/proc/{child}/cmdline").read_bytes().startswith(b"ray::run_one"):
+                out.append(child)
+        except OSError:
+            continue
+    return out
+
+
+def _sweep_until_records(argv, env, cwd, records: int):
+    proc = subprocess.Popen([sys.executable, "-m", "bravo_sim.tasks.cli", "sweep", *argv], cwd=cwd, env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    began = time.monotonic()
+    while len(list((Path(cwd) / "o" / "runs").glob("*.json"))) < records:
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() - began < 180
+        time.sleep(0.05)
+    return proc
+
+
+FOUR = ["--scenario", "tank_cleaning", "--current", "0.3", "--turbulence", "0.1", "--seed", "0", "1", "2", "3"]
+
+
+@pytest.mark.slow
+def test_kill_9_of_a_ray_worker_mid_sweep_has_ray_run_it_again(ray_env, tmp_path):
+    proc = _sweep_until_records([*FOUR, "--backend", "ray", "--address", "local", "--workers", "2", "--out", "o", "--json"],
+                                ray_env, tmp_path, 1)
+    try:
+        began = time.monotonic()
+        while not (workers := _ray_task_workers(proc.pid)):
+            assert time.monotonic() - began < 60, "no Ray worker running a run"
+            time.sleep(0.05)
+        os.kill(workers[0], signal.SIGKILL)
+        out, err = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _reap(ray_env["RAY_TMPDIR"])
+    assert proc.returncode == 0, err
+    assert "Traceback" not in err and "WorkerCrashedError" not in err
+    report = json.loads(out.splitlines()[-1])
+    assert report["ran"] == 4 and report["ok"] == 4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_mid_ray_sweep_exits_as_documented_with_the_partial_report(ray_env, tmp_path, signum, code):
+    proc = _sweep_until_records([*FOUR, "--backend", "ray", "--address", "local", "--workers", "1", "--out", "o"],
+                                ray_env, tmp_path, 1)
+    try:
+        proc.send_signal(signum)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _reap(ray_env["RAY_TMPDIR"])
+    assert proc.returncode == code, err
+    assert "Traceback" not in err and "Check failed" not in err and "*** " not in err, err
+    assert err.strip().splitlines()[-1] == f"bravo-sim: interrupted by {signal.Signals(signum).name}"
+    kept = len(list((tmp_path / "o" / "runs").glob("*.json")))
+    assert f"sweep interrupted; {kept} of 4 runs done and kept in o" in err
+    with open(tmp_path / "o" / "results.csv") as stream:
+        assert len(stream.read().strip().splitlines()) == 1 + kept
+
+
+@pytest.mark.slow
+def test_a_ray_task_lost_twice_is_handed_back_and_the_others_finish(ray_env, monkeypatch, tmp_path):
+    from bravo_sim.tasks.sweep_ray import connect
+
+    for key, value in ray_env.items():
+        monkeypatch.setenv(key, value)
+    marker = str(tmp_path / "killed-once")
+
+    def task(item, plan, log_dir):  # a closure: Ray ships it by value
+        import os as os_
+        import signal as signal_
+
+        if item == "once" and not os_.path.exists(marker):
+            open(marker, "w").close()
+            os_.kill(os_.getpid(), signal_.SIGKILL)
+        if item == "always":
+            os_.kill(os_.getpid(), signal_.SIGKILL)
+        return {"item": item, "plan": plan, "pid": os_.getpid()}
+
+    class Spec(str):
+        plan_key = "p"
+
+    done, lost = [], []
+    fine = [Spec(f"fine{i}") for i in range(5)]
+    session = connect("local", 2, 2, 2, 7, 2)  # a worker process replaced after 2 runs
+    try:
+        session.run(task, [*fine, Spec("once"), Spec("always")], {"p": "the plan"}, None, done.append,
+                    lambda spec, how, given_up: lost.append((str(spec), given_up, how)))
+    finally:
+        session.close()
+        _reap(ray_env["RAY_TMPDIR"])
+    assert sorted(d["item"] for d in done) == [*map(str, fine), "once"] and {d["plan"] for d in done} == {"the plan"}
+    per_process = [sum(d["pid"] == pid for d in done) for pid in {d["pid"] for d in done}]
+    assert max(per_process) <= 2
+    assert [(spec, given_up) for spec, given_up, _ in lost] == [("always", True)]
+    assert lost[0][2].startswith(("WorkerCrashedError", "RayTaskError", "NodeDiedError"))
