@@ -29,7 +29,6 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
-from bravo_sim import errors
 from bravo_sim.errors import BravoSimError, DivergenceError, InvalidArgumentError, OutputPathError, OutputWriteError
 from bravo_sim.outputs import check_output_directory, write_text_atomically
 from bravo_sim.tasks.sweep_grid import RunSpec
@@ -469,7 +468,7 @@ def _sweep(grid, specs, options: SweepOptions, backend: Callable, began: float, 
 def progress_printer(stream=None) -> tuple[Callable[[dict, int, int], None], Callable[[], None]]:
     """A progress callback and its closer: a tqdm bar with ETA and failure count on a
     terminal, one plain line per run otherwise."""
-    stream = stream or sys.stdout
+    stream = stream or sys.stderr  # stdout keeps the summary and the JSON line
     failures = {"n": 0}
     began = time.perf_counter()
     if stream.isatty():
@@ -482,7 +481,7 @@ def progress_printer(stream=None) -> tuple[Callable[[dict, int, int], None], Cal
                 tqdm.monitor_interval = 0  # no monitor thread: workers are forked all along the sweep
                 bar["bar"] = tqdm(total=total, initial=done - 1, unit="run", file=stream, dynamic_ncols=True)
             failures["n"] += record["status"] != "ok"
-            bar["bar"].set_postfix(failed=failures["n"], refresh=False)
+            bar["bar"].set_postfix(not_ok=failures["n"], refresh=False)
             bar["bar"].update(1)
 
         def close():
@@ -501,7 +500,7 @@ def progress_printer(stream=None) -> tuple[Callable[[dict, int, int], None], Cal
         rate = (done - first["done"]) / elapsed if elapsed > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("nan")
         print(f"[{done}/{total}] {record['status']:<8} {record['run_id']} {record['scenario']} {record['controller_model']}/"
-              f"{record['controller']} {record['current']:g} m/s seed {record['seed']}  failed {failures['n']}  eta {eta:.0f} s",
+              f"{record['controller']} {record['current']:g} m/s seed {record['seed']}  not ok {failures["n"]}  eta {eta:.0f} s",
               file=stream, flush=True)
 
     return line, lambda: None

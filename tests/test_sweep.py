@@ -196,8 +196,9 @@ def test_sigterm_mid_sweep_keeps_every_finished_run_and_reports_them(tmp_path, s
     kept = len(list((tmp_path / "runs").glob("*.json")))
     with open(tmp_path / "results.csv") as stream:
         assert len(list(csv.DictReader(stream))) == kept >= 2
-    progress = [line for line in out.splitlines() if line.startswith("[")]
-    assert progress and progress[0].startswith("[1/8] ok")  # plain progress records off a terminal
+    progress = [line for line in err.splitlines() if line.startswith("[")]
+    assert progress and progress[0].startswith("[1/8] ok")  # plain progress records off a terminal, on stderr
+    assert not any(line.startswith("[") for line in out.splitlines())
     assert not list(tmp_path.rglob("*.partial"))
 
 
