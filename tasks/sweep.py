@@ -500,7 +500,7 @@ def progress_printer(stream=None) -> tuple[Callable[[dict, int, int], None], Cal
         rate = (done - first["done"]) / elapsed if elapsed > 0 else 0.0
         eta = (total - done) / rate if rate > 0 else float("nan")
         print(f"[{done}/{total}] {record['status']:<8} {record['run_id']} {record['scenario']} {record['controller_model']}/"
-              f"{record['controller']} {record['current']:g} m/s seed {record['seed']}  not ok {failures["n"]}  eta {eta:.0f} s",
+              f"{record['controller']} {record['current']:g} m/s seed {record['seed']}  not ok {failures['n']}  eta {eta:.0f} s",
               file=stream, flush=True)
 
     return line, lambda: None
