@@ -73,10 +73,7 @@ def patch_radius(value) -> float:
     Raises:
         InvalidArgumentError: Naming the bound.
     """
-    value = _number("circle radius", value, "m")
-    if not 0.0 < value <= PATCH_RADIUS_MAX_M:
-        raise InvalidArgumentError(f"circle radius must be > 0 and at most {PATCH_RADIUS_MAX_M:g} m, got {value!r}")
-    return value
+    return _positive_at_most("circle radius", value, "m", PATCH_RADIUS_MAX_M)
 
 
 def water_duration(value) -> float:
@@ -85,9 +82,13 @@ def water_duration(value) -> float:
     Raises:
         InvalidArgumentError: Naming the bound.
     """
-    value = _number("duration", value, "s")
-    if not 0.0 < value <= WATER_DURATION_MAX_S:
-        raise InvalidArgumentError(f"duration must be > 0 and at most {WATER_DURATION_MAX_S:g} s, got {value!r}")
+    return _positive_at_most("duration", value, "s", WATER_DURATION_MAX_S)
+
+
+def _positive_at_most(name: str, value, unit: str, high: float) -> float:
+    value = _number(name, value, unit)
+    if not 0.0 < value <= high:
+        raise InvalidArgumentError(f"{name} must be > 0 and at most {high:g} {unit}, got {value!r}")
     return value
 
 

@@ -317,8 +317,10 @@ SCRIPT = os.path.join(os.path.dirname(sys.executable), "bravo-sim")
 
 
 def _signal_after_start_up(signum: int, delay: float, argv: list[str], cwd) -> tuple[int, str]:
-    """Start the installed script, send ``signum`` ``delay`` [s] after the interpreter's own
-    start-up (its ``site`` import, seen on stderr with -X importtime), return (code, stderr)."""
+    """Start the installed script, send ``signum`` ``delay`` [s] after bravo-sim's first code
+    has run (the import of ``bravo_sim_entry``, which installs the handlers, seen on stderr with
+    -X importtime; before it is the interpreter's own start-up, which the README says is not
+    covered), return (code, stderr)."""
     import threading
 
     proc = subprocess.Popen([SCRIPT, *argv], cwd=cwd, env={**ENV, "PYTHONPROFILEIMPORTTIME": "1"},
@@ -328,7 +330,7 @@ def _signal_after_start_up(signum: int, delay: float, argv: list[str], cwd) -> t
     def drain():
         for line in proc.stderr:
             lines.append(line)
-            if line.rstrip().endswith("| site"):
+            if line.rstrip().endswith("| bravo_sim_entry"):
                 site_done.set()
 
     reader = threading.Thread(target=drain, daemon=True)

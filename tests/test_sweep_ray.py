@@ -302,38 +302,52 @@ def test_a_signal_mid_ray_sweep_exits_as_documented_with_the_partial_report(ray_
         assert len(stream.read().strip().splitlines()) == 1 + kept
 
 
+LOST_TWICE = """
+import json, os, signal, sys
+from bravo_sim.tasks.sweep_ray import connect
+
+marker = sys.argv[1]
+
+
+def task(item, plan, log_dir):  # defined in __main__: Ray ships it by value
+    if item == "once" and not os.path.exists(marker):
+        open(marker, "w").close()
+        os.kill(os.getpid(), signal.SIGKILL)
+    if item == "always":
+        os.kill(os.getpid(), signal.SIGKILL)
+    return {"item": item, "plan": plan, "pid": os.getpid()}
+
+
+class Spec(str):
+    plan_key = "p"
+
+
+done, lost = [], []
+fine = [Spec(f"fine{i}") for i in range(5)]
+session = connect("local", 2, 2, 2, 7, 2)  # a worker process replaced after 2 runs
+try:
+    session.run(task, [*fine, Spec("once"), Spec("always")], {"p": "the plan"}, None, done.append,
+                lambda spec, how, given_up: lost.append((str(spec), given_up, how)))
+finally:
+    session.close()
+print("result:" + json.dumps({"done": done, "lost": lost}))
+"""
+
+
 @pytest.mark.slow
-def test_a_ray_task_lost_twice_is_handed_back_and_the_others_finish(ray_env, monkeypatch, tmp_path):
-    from bravo_sim.tasks.sweep_ray import connect
-
-    for key, value in ray_env.items():
-        monkeypatch.setenv(key, value)
-    marker = str(tmp_path / "killed-once")
-
-    def task(item, plan, log_dir):  # a closure: Ray ships it by value
-        import os as os_
-        import signal as signal_
-
-        if item == "once" and not os_.path.exists(marker):
-            open(marker, "w").close()
-            os_.kill(os_.getpid(), signal_.SIGKILL)
-        if item == "always":
-            os_.kill(os_.getpid(), signal_.SIGKILL)
-        return {"item": item, "plan": plan, "pid": os_.getpid()}
-
-    class Spec(str):
-        plan_key = "p"
-
-    done, lost = [], []
-    fine = [Spec(f"fine{i}") for i in range(5)]
-    session = connect("local", 2, 2, 2, 7, 2)  # a worker process replaced after 2 runs
+def test_a_ray_task_lost_twice_is_handed_back_and_the_others_finish(ray_env, tmp_path):
+    # A process of its own: Ray keeps a process's first token, and this test brings its own.
     try:
-        session.run(task, [*fine, Spec("once"), Spec("always")], {"p": "the plan"}, None, done.append,
-                    lambda spec, how, given_up: lost.append((str(spec), given_up, how)))
+        result = subprocess.run([sys.executable, "-c", LOST_TWICE, str(tmp_path / "killed-once")], env=ray_env,
+                                capture_output=True, text=True, timeout=180)
     finally:
-        session.close()
         _reap(ray_env["RAY_TMPDIR"])
-    assert sorted(d["item"] for d in done) == [*map(str, fine), "once"] and {d["plan"] for d in done} == {"the plan"}
+    lines = [line for line in result.stdout.splitlines() if line.startswith("result:")]
+    assert result.returncode == 0 and lines, result.stderr[-2000:]
+    outcome = json.loads(lines[-1].removeprefix("result:"))
+    done, lost = outcome["done"], outcome["lost"]
+    fine = [f"fine{i}" for i in range(5)]
+    assert sorted(d["item"] for d in done) == [*fine, "once"] and {d["plan"] for d in done} == {"the plan"}
     per_process = [sum(d["pid"] == pid for d in done) for pid in {d["pid"] for d in done}]
     assert max(per_process) <= 2
     assert [(spec, given_up) for spec, given_up, _ in lost] == [("always", True)]
