@@ -190,24 +190,38 @@ def log_scenario(path: str | Path) -> str:
     return scenario
 
 
-def _save(fig, path: Path) -> None:
+def save_figure(fig, path: Path, **savefig) -> None:
     """Write a figure so that the PNG appears whole or not at all (beside other runs, an
-    existing plot of the same name is replaced atomically)."""
-    if path.is_dir():
-        raise OutputPathError(f"plot path {path} is a directory")
+    existing plot of the same name is replaced atomically); the figure is closed either way.
+
+    Raises:
+        OutputPathError: ``path`` is a directory.
+        OutputWriteError: It could not be written (no space left, an I/O error), naming the path.
+    """
+    try:
+        _write_png(fig, Path(path), **savefig)
+    except OSError as exc:
+        raise OutputWriteError(f"cannot write plot {path}: {describe(exc)}") from None
+
+
+def _write_png(fig, path: Path, **savefig) -> None:
+    """:func:`save_figure`, its OSError left as it is."""
     import os
     import tempfile
 
-    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
+    temp = None
     try:
+        if path.is_dir():
+            raise OutputPathError(f"plot path {path} is a directory")
+        fd, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".partial")
         with os.fdopen(fd, "wb") as stream:
-            fig.savefig(stream, dpi=110, format="png")
+            fig.savefig(stream, **{"dpi": 110, **savefig, "format": "png"})
         os.chmod(temp, 0o666 & ~umask())  # mkstemp's 0600 would hide the plot from other users
         os.replace(temp, path)
     finally:
-        if os.path.exists(temp):
+        if temp is not None and os.path.exists(temp):
             os.unlink(temp)
-    plt.close(fig)
+        plt.close(fig)
 
 
 PLOTS = ("joints", "tool_path", "error", "torque", "water")
@@ -387,7 +401,7 @@ def make_plots(series: Series, scenario: str, directory: str | Path, title: str 
         created = make_directories(directory)
         for name in PLOTS:
             path = directory / f"{prefix}_{name}.png"
-            _save(figures[name](), path)
+            _write_png(figures[name](), path)
             written.append(path)
     except OSError as exc:
         # All the plots or none: a full disk leaves neither some of them nor an empty folder.

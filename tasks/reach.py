@@ -227,6 +227,8 @@ def plot(result: ReachMap, directory) -> list:
     import matplotlib.pyplot as plt
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Circle, Rectangle
+
+    from bravo_sim.tasks.plots import save_figure
     from pathlib import Path
 
     directory = Path(directory)
@@ -249,8 +251,7 @@ def plot(result: ReachMap, directory) -> list:
                  f"reachable floor {result.summary()['floor_area_m2']:.3f} m$^2$")
     ax.legend(loc="lower left", fontsize=8)
     floor = directory / "reach_floor.png"
-    fig.savefig(floor, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, floor, bbox_inches="tight")
 
     fig, ax = plt.subplots(figsize=(8, 5))
     for p in result.patches:
@@ -264,8 +265,7 @@ def plot(result: ReachMap, directory) -> list:
            title="wall patches: the largest cleaning circle (o + circle), or why none (x: grey reach, orange range, red collision)")
     ax.axhline(scene.FLOOR_Z, color="k")
     wall = directory / "reach_wall.png"
-    fig.savefig(wall, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, wall, bbox_inches="tight")
     return [floor, wall]
 
 

@@ -152,7 +152,7 @@ def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
     import numpy as np
 
-    from bravo_sim.tasks.plots import _save
+    from bravo_sim.tasks.plots import save_figure
 
     written = []
     scenarios = sorted({r["scenario"] for r in summary})
@@ -177,7 +177,7 @@ def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
     fig.suptitle("tool error against current speed, per controller model / controller (/ what else varies)")
     fig.tight_layout()
     written.append(out / "tool_error_vs_current.png")
-    _save(fig, written[-1])
+    save_figure(fig, written[-1])
 
     fig, axes = plt.subplots(1, len(scenarios), figsize=(6 * len(scenarios), 4.5), squeeze=False)
     for ax, scenario in zip(axes[0], scenarios):
@@ -207,7 +207,7 @@ def plot(records: list[dict], summary: list[dict], out: Path) -> list[Path]:
     fig.suptitle("success rate over current speed and direction (all controllers, models, geometries, seeds)")
     fig.tight_layout()
     written.append(out / "success_heatmap.png")
-    _save(fig, written[-1])
+    save_figure(fig, written[-1])
     return written
 
 

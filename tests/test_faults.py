@@ -400,3 +400,31 @@ def test_reach_takes_its_workers_down_with_it(tmp_path, signum, code):
             proc.kill()
         for worker in filter(_alive, workers):  # a failed check leaves nothing running either
             os.kill(worker, signal.SIGKILL)
+
+
+@pytest.mark.slow
+def test_a_sweep_on_a_full_disk_is_one_line_exit_4_and_its_runs_are_retried_later(tmp_path, full_disk):
+    argv = ("sweep", "--scenario", "tank_cleaning", "--current", "0.3", "--out", str(full_disk / "o"), "--logs", "--workers", "1")
+    proc = _cli(tmp_path, *argv)
+    assert proc.returncode == 4, proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stderr.strip().splitlines()[-1].startswith("bravo-sim: error: cannot write")
+    assert "No space left on device" in proc.stderr.strip().splitlines()[-1]
+    records = [json.loads(p.read_text()) for p in (full_disk / "o" / "runs").glob("*.json")]
+    assert records and all(r["status"] == "error" and r["retry"] for r in records)  # the disk's fault: run again on resume
+    assert not list(full_disk.rglob("*.partial")) and not list(full_disk.rglob(".*.partial*"))
+
+
+def test_a_figure_that_cannot_be_written_is_an_output_error_naming_it(tmp_path, monkeypatch):
+    import matplotlib.figure
+
+    from bravo_sim.errors import OutputWriteError
+    from bravo_sim.tasks.plots import save_figure
+
+    def no_space(self, stream, **kwargs):
+        stream.write(b"\x89PNG half")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", no_space)
+    with pytest.raises(OutputWriteError, match=r"cannot write plot .*heatmap.png: No space left on device"):
+        save_figure(matplotlib.figure.Figure(), tmp_path / "heatmap.png")
+    assert list(tmp_path.iterdir()) == []
