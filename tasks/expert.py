@@ -100,7 +100,7 @@ def reach_reference(target: np.ndarray, dt: float, arm: str = "bravo7_2020") -> 
     planner = _planner(arm)
     stowed = np.asarray(arm_parameters(arm).stowed_pose)
     last: Exception | None = None
-    seeds = [planner._pose(seed) for seed in REACH_SEEDS] + [stowed]  # the 2020 branches carried over, then the nearest
+    seeds = [planner.pose(seed) for seed in REACH_SEEDS] + [stowed]  # the 2020 branches carried over, then the nearest
     for seed in seeds:
         try:
             q_goal = planner.ik.solve(ToolTarget(target), seed)

@@ -232,8 +232,8 @@ class Planner:
         self.fast_ik = FastIK(self.ik.model)
         self.motion = MotionPlanner(self.collisions)
 
-    def _pose(self, q_2020, wrap: bool = True) -> np.ndarray:
-        """A 2020-arm pose (seed, via point, waypoint) for this planner's arm."""
+    def pose(self, q_2020, wrap: bool = True) -> np.ndarray:
+        """A 2020-arm pose [rad] (seed, via point, waypoint) as this planner's arm takes it [rad]."""
         return np.asarray(pose_from_2020(q_2020, self.arm, wrap=wrap))
 
     def _timed(self, path, with_torque: bool = True) -> Trajectory:
@@ -440,10 +440,10 @@ class Planner:
         return self._verify(plan, check_collisions=False)  # the thesis had no contacts
 
     def thesis_pickup(self) -> Plan:
-        return self._thesis("thesis_pickup", np.array([self._pose(w, wrap=False) for w in THESIS_PICKUP]), {"thesis_end_error_mm": 20.0})
+        return self._thesis("thesis_pickup", np.array([self.pose(w, wrap=False) for w in THESIS_PICKUP]), {"thesis_end_error_mm": 20.0})
 
     def thesis_cleaning(self) -> Plan:
-        return self._thesis("thesis_cleaning", np.array([self._pose(w, wrap=False) for w in THESIS_CLEANING]), {"thesis_max_error_mm": 50.0})
+        return self._thesis("thesis_cleaning", np.array([self.pose(w, wrap=False) for w in THESIS_CLEANING]), {"thesis_max_error_mm": 50.0})
 
     def plan(self, scenario: str, fish: FishPose | None = None, patch: WallPatch | None = None, seed: int = 0) -> Plan:
         """Plan a scenario by name: a pure function of (scenario, fish or patch, seed).

@@ -12,7 +12,7 @@ from dm_control.utils import rewards
 from bravo_sim.tasks import suite_geometry
 from bravo_sim.tasks.geometry import WallPatch
 from bravo_sim.tasks.suite_physics import Physics
-from bravo_sim.tasks.suite_tasks import _shaped, _TankTask
+from bravo_sim.tasks.suite_tasks import shaped, TankTask
 
 CLEANING_TOLERANCE = 0.005
 """[m] The tcp must stay this close to the moving target all the way round (the case study's 5 mm)."""
@@ -29,7 +29,7 @@ CIRCLE_TIME = 20.0
 up to 13.8 s)."""
 
 
-class TankCleaning(_TankTask):
+class TankCleaning(TankTask):
     """Approach the cleaning circle, then follow a target once round it, jaws normal to the wall.
 
     Args:
@@ -117,10 +117,10 @@ class TankCleaning(_TankTask):
         error = max(0.0, self.tool_error(physics) - CLEANING_TOLERANCE)
         axis = float(rewards.tolerance(self._axis_error(physics), bounds=(0.0, CLEANING_AXIS_TOLERANCE), margin=0.5))
         if not self._circling(physics):
-            return 0.2 * _shaped(error, 0.3) * axis  # the approach: a little shaping only
+            return 0.2 * shaped(error, 0.3) * axis  # the approach: a little shaping only
         if self._on_circle(physics):
             return 1.0
-        return _shaped(error, 0.03) * axis
+        return shaped(error, 0.03) * axis
 
     def phase(self, physics: Physics) -> str:
         if self.success:

@@ -47,7 +47,7 @@ FISH_LIFT = 0.05
 FISH_HOLD = 0.5
 """[s] Held and lifted for this long: success."""
 
-class _TankTask(base.Task):
+class TankTask(base.Task):
     """Common ground: a start near stowed, a random current, normalized actions, success.
 
     Args:
@@ -194,12 +194,12 @@ SHAPING = 0.25
 limit the expert spends meeting it (>= 0.37 in every task), so near misses rank below success."""
 
 
-def _shaped(distance: float, margin: float) -> float:
+def shaped(distance: float, margin: float) -> float:
     """:data:`SHAPING` at zero distance past the tolerance, a tenth of it at ``margin`` past it (Gaussian)."""
     return SHAPING * float(rewards.tolerance(distance, bounds=(0.0, 0.0), margin=margin, sigmoid="gaussian", value_at_margin=0.1))
 
 
-class Reach(_TankTask):
+class Reach(TankTask):
     """Bring the tool centre point to a target drawn in the working volume and hold it."""
 
     hold_time = REACH_HOLD
@@ -226,13 +226,13 @@ class Reach(_TankTask):
 
     def get_reward(self, physics: Physics) -> float:
         error = self.tool_error(physics)
-        return 1.0 if error <= REACH_TOLERANCE else _shaped(error - REACH_TOLERANCE, 0.3)
+        return 1.0 if error <= REACH_TOLERANCE else shaped(error - REACH_TOLERANCE, 0.3)
 
     def phase(self, physics: Physics) -> str:
         return "success" if self.success else "reach"
 
 
-class FishPickup(_TankTask):
+class FishPickup(TankTask):
     """Pick the dead fish off the floor: held (< 30 mm from the tcp) and lifted > 50 mm for 0.5 s.
 
     Args:
@@ -287,7 +287,7 @@ class FishPickup(_TankTask):
         distance = self.tool_error(physics)
         held = float(distance < FISH_HELD_DISTANCE and np.all(physics.fish_contacts()))
         lifted = float(rewards.tolerance(self._lift(physics), bounds=(FISH_LIFT, np.inf), margin=FISH_LIFT, sigmoid="linear"))
-        return 0.4 * _shaped(distance, 0.2) + 0.3 * SHAPING * held * (1.0 + lifted)
+        return 0.4 * shaped(distance, 0.2) + 0.3 * SHAPING * held * (1.0 + lifted)
 
     def phase(self, physics: Physics) -> str:
         if self.success:
