@@ -6,7 +6,8 @@ What a Reach Bravo 7 actuator does with its modes and setpoints ([S]: Reach's pr
 * **position**: a profiled move (:mod:`bravo_sim.controllers.servo_profile`) from the current
   reference to the setpoint within the velocity and acceleration limits, re-planned from where
   the reference is when a new setpoint arrives; positions outside the limits are refused
-  (the real arm ignores them [S]);
+  (the real arm ignores them [S]); **indexed relative position** the same, to a setpoint given
+  from the position index (:meth:`ServoBank.set_indexed_position`);
 * **velocity**: the reference velocity ramped to the setpoint at the acceleration limit, the
   position integrated, braking to rest at the position limit ahead (a move to that limit at the
   setpoint's speed); setpoints beyond the velocity limits saturate [S];
@@ -36,8 +37,8 @@ import numpy as np
 
 from bravo_sim import ArmIndex, InvalidArgumentError
 from bravo_sim.controllers.inverse_dynamics import clip_ufunc
-from bravo_sim.controllers.servo_limits import (DIRECT_MODES, JAWS, LIMIT_KINDS, N_DEVICES, JawServo, Mode, ServoLimits,
-                                                 check_mode, describe, finite)
+from bravo_sim.controllers.servo_limits import (DIRECT_MODES, JAWS, LIMIT_KINDS, N_DEVICES, POSITION_MODES, JawServo, Mode,
+                                                 ServoLimits, check_mode, describe, finite, indexed_target, read_only)
 from bravo_sim.controllers.servo_profile import Move, Moves, stopping_point
 from bravo_sim.names import DEFAULT_ARM
 
@@ -65,6 +66,7 @@ class ServoBank:
             [A] setpoints, the last two saturated at the limits.
         custom_limits: (3, 7, 2) The custom (min, max) limits of :data:`LIMIT_KINDS`: position,
             velocity, current (the protocol sends them as [max, min]).
+        position_index: (7,) Each device's position index [rad | m] (0 until one is captured).
     """
 
     def __init__(self, limits: ServoLimits, jaw: JawServo, q, jaw_opening: float):
@@ -84,30 +86,24 @@ class ServoBank:
         """Position, velocity and current setpoints [rad | m, rad/s | m/s, A]."""
         self._custom = np.zeros((3, n, 2))
         """Custom position, velocity and current limits (min, max) per device."""
-        self._torque_bounds = np.zeros((2, JAWS))
-        self.modes, self.setpoints, self.custom_limits = _read_only(self._modes), _read_only(self._setpoints), _read_only(self._custom)
+        self._torque_bounds, self._origin = np.zeros((2, JAWS)), np.zeros(n)
+        self.modes, self.setpoints, self.custom_limits = read_only(self._modes), read_only(self._setpoints), read_only(self._custom)
+        self.position_index = read_only(self._origin)
         self.reset(q, jaw_opening)
 
     @classmethod
     def for_model(cls, model: mujoco.MjModel, data: mujoco.MjData, arm: str = DEFAULT_ARM,
                   acceleration: tuple[float, ...] | None = None) -> ServoBank:
-        """The servos of ``arm`` on ``model``'s jaw actuator, at ``data``'s state.
-
-        Args:
-            model: The plant.
-            data: Its data (the arm's state now).
-            arm: The arm's name (``bravo_sim.names.ARM_NAMES``).
-            acceleration: The profiles' acceleration limits (7) [rad/s^2, m/s^2]; None: the planner's.
-        """
+        """The servos of ``arm`` (``bravo_sim.names.ARM_NAMES``) on the plant ``model``'s jaw
+        actuator, at ``data``'s state; ``acceleration``: the profiles' acceleration limits (7)
+        [rad/s^2, m/s^2], None: the planner's."""
         views = ArmIndex.of(model).views(data)
         return cls(ServoLimits.for_arm(arm, acceleration), JawServo.of(model), views.q, float(views.jaw[0]))
 
-    # ---- state ------------------------------------------------------------------------
-
     def reset(self, q, jaw_opening: float) -> None:
         """As at power-up: every device in standby holding ``q`` (6,) [rad] and ``jaw_opening``
-        [rad], setpoints cleared, the custom limits back to the factory's (unsaved
-        configuration is lost at power-down [S])."""
+        [rad], setpoints and position indexes cleared, the custom limits back to the factory's
+        (unsaved configuration is lost at power-down [S])."""
         q = np.asarray(q, dtype=float)
         if q.shape != (JAWS,) or not np.all(np.isfinite(q)) or not math.isfinite(jaw_opening):
             raise InvalidArgumentError(f"the state must be 6 finite joint angles [rad] and a finite opening [rad], got {q!r}, {jaw_opening!r}")
@@ -115,7 +111,7 @@ class ServoBank:
         self._custom[:] = np.array([f.position, f.velocity, f.current])
         self._update_torque_bounds()
         self._measured_q[:JAWS], self._measured_q[JAWS] = q, jaw_opening / f.jaw_rad_per_m
-        self._measured_qd[:], self._setpoints[:], self._torque_setpoint[:], self._modes[:] = 0.0, 0.0, 0.0, Mode.STANDBY
+        self._measured_qd[:], self._setpoints[:], self._torque_setpoint[:], self._origin[:], self._modes[:] = 0.0, 0.0, 0.0, 0.0, Mode.STANDBY
         self._direct[:], self._saturated[:], self.over_current[:], self._any_direct, self._dt = False, False, False, False, 0.0
         for i in range(N_DEVICES):
             self._hold(i)
@@ -125,13 +121,12 @@ class ServoBank:
         """Device ``i``'s mode."""
         return Mode(int(self._modes[self._index(i)]))
 
-    # ---- commands ---------------------------------------------------------------------
-
     def set_mode(self, i: int, mode: int) -> None:
         """Put device ``i`` in ``mode`` (a :class:`Mode` or its protocol value); the same mode
-        again changes nothing. Entered by this call, position comes to rest where the reference
-        can stop (its stopping point) [A], velocity ramps to 0 [A], current and torque start at
-        0 (the arm may drop [S]), standby and disabled hold where the joint is.
+        again changes nothing. Entered by this call, position (and indexed relative position,
+        its index captured where the joint is [S]) comes to rest where the reference can stop
+        (its stopping point) [A], velocity ramps to 0 [A], current and torque start at 0 (the
+        arm may drop [S]), standby and disabled hold where the joint is.
 
         Raises:
             InvalidArgumentError, UnknownNameError: A bad index or mode (the message lists the valid ones).
@@ -142,7 +137,9 @@ class ServoBank:
         if mode in (Mode.STANDBY, Mode.DISABLED):
             self._enter(i, mode)
             self._hold(i)
-        elif mode == Mode.POSITION:
+        elif mode in POSITION_MODES:
+            if mode == Mode.INDEXED_RELATIVE_POSITION:
+                self._origin[i] = self._measured_q[i]
             p, v = self._reference(i)
             lo, hi = self._custom[0, i]
             self._enter(i, mode)
@@ -166,6 +163,29 @@ class ServoBank:
         p, v = self._reference(i)
         self._enter(i, Mode.POSITION)
         self._go_to(i, p, v, x)
+        return True
+
+    def set_indexed_position(self, i: int, offset: float) -> bool:
+        """Move device ``i`` to ``offset`` [rad | m] from its position index (a joint to the
+        nearest turn: :func:`~bravo_sim.controllers.servo_limits.indexed_target`), switching it to
+        indexed relative position; entered so (from any mode but disabled), the index is captured
+        so that this first demand is where the joint is [A] (Reach's earlier SDK: "an offset is
+        created between the indexed position demand received and the current position").
+        Returns False if disabled (ignored [S]), else True. Raises InvalidArgumentError (refused,
+        nothing changes): a bad index, an offset not finite, its target outside the position limits.
+        """
+        i = self._index(i)
+        x = finite(offset, f"the indexed position setpoint of {describe(i)}")
+        if self._modes[i] == Mode.DISABLED:
+            return False
+        p, v = self._reference(i)
+        origin = self._origin[i] if self._modes[i] == Mode.INDEXED_RELATIVE_POSITION else self._measured_q[i] - x
+        target, (lo, hi) = indexed_target(origin, x, p, i < JAWS), self._custom[0, i]
+        if not lo <= target <= hi:
+            raise InvalidArgumentError(f"the indexed position {x!r} of {describe(i)} puts it at {target:g}, outside its limits [{lo:g}, {hi:g}]: refused")
+        self._origin[i] = origin
+        self._enter(i, Mode.INDEXED_RELATIVE_POSITION)
+        self._go_to(i, p, v, target)
         return True
 
     def set_velocity(self, i: int, velocity: float) -> bool:
@@ -209,8 +229,6 @@ class ServoBank:
         self._command_torque(i, Mode.TORQUE, clipped / self._per_amp[i], clipped != tau)
         return True
 
-    # ---- limits -----------------------------------------------------------------------
-
     def set_limits(self, kind: str, i: int, low: float, high: float) -> None:
         """Device ``i``'s custom ``kind`` limits (one of :data:`LIMIT_KINDS`) within the factory's,
         which they cannot override [S]: position low < high [rad | m], velocity low < 0 < high
@@ -236,19 +254,12 @@ class ServoBank:
             clipped = min(max(amps, lo), hi)
             self._command_torque(i, Mode(int(self._modes[i])), clipped, bool(self._saturated[i]) or clipped != amps)
 
-    # ---- the control step -------------------------------------------------------------
-
     def step(self, q: np.ndarray, qd: np.ndarray, jaw_opening: float, dt: float) -> None:
         """One control step at the plant's state: the reference now into ``q_ref``, ``qd_ref``,
         ``qdd_ref`` (the measured state where a joint is in current or torque mode, so that the
         controller does not fight it), the direct torques into ``torque``, the jaw command into
-        ``jaw_command``; then every move ``dt`` on.
-
-        Args:
-            q: Joint angles (6,) [rad].
-            qd: Joint velocities (6,) [rad/s].
-            jaw_opening: The finger opening [rad].
-            dt: The control period [s] (> 0).
+        ``jaw_command``; then every move ``dt`` on. ``q`` (6,) [rad], ``qd`` (6,) [rad/s] and
+        ``jaw_opening`` [rad] are the plant's, ``dt`` the control period [s] (> 0).
         """
         if not dt > 0.0:
             raise InvalidArgumentError(f"the control period must be > 0 s, got {dt!r}")
@@ -274,12 +285,8 @@ class ServoBank:
     def feedforward(self, kp: np.ndarray, kd: np.ndarray, out: np.ndarray) -> None:
         """The computed-torque controller's row r = qdd_ref + Kp q_ref + Kd qd_ref (6,) [rad/s^2]
         into ``out``, as :meth:`InverseDynamicsController.feedforward
-        <bravo_sim.controllers.inverse_dynamics.InverseDynamicsController.feedforward>` makes it.
-
-        Args:
-            kp: The controller's stiffness (6,) [1/s^2] (``controller.gains.kp``).
-            kd: Its damping (6,) [1/s].
-            out: (6,).
+        <bravo_sim.controllers.inverse_dynamics.InverseDynamicsController.feedforward>` makes it,
+        from the controller's stiffness ``kp`` (6,) [1/s^2] and damping ``kd`` (6,) [1/s] (``controller.gains``).
         """
         np.multiply(kp, self.q_ref, out)
         np.add(out, self.qdd_ref, out)
@@ -312,8 +319,6 @@ class ServoBank:
             lo, hi = self._custom[2, JAWS]
             self.current[JAWS], self.over_current[JAWS] = amps, not lo < amps < hi
 
-    # ---- internals --------------------------------------------------------------------
-
     def _index(self, i) -> int:
         if isinstance(i, bool) or not isinstance(i, numbers.Integral) or not 0 <= i < N_DEVICES:
             raise InvalidArgumentError(f"device index must be 0..{N_DEVICES - 1} (joint1..joint6, the jaws), got {i!r}")
@@ -340,8 +345,7 @@ class ServoBank:
         self._direct[i] = mode in DIRECT_MODES
         self._any_direct = bool(self._direct.any())
         if not self._direct[i]:
-            self._torque_setpoint[i] = 0.0
-            self._setpoints[2, i] = 0.0
+            self._torque_setpoint[i] = self._setpoints[2, i] = 0.0
             self._saturated[i] = False
 
     def _reference(self, i: int) -> tuple[float, float]:
@@ -358,7 +362,7 @@ class ServoBank:
     def _go_to(self, i: int, p: float, v: float, target: float, up: float | None = None, down: float | None = None) -> None:
         lo, hi = self._custom[1, i]
         self._moves.load(i, Move.plan(p, v, target, hi if up is None else up, -lo if down is None else down, self.limits.acceleration[i]))
-        if self._modes[i] == Mode.POSITION:
+        if self._modes[i] in POSITION_MODES:
             self._setpoints[0, i] = target
 
     def _command_velocity(self, i: int, v: float) -> None:
@@ -379,7 +383,7 @@ class ServoBank:
 
     def _replan(self, i: int) -> None:
         mode = self._modes[i]
-        if mode == Mode.POSITION:
+        if mode in POSITION_MODES:
             p, v = self._reference(i)
             lo, hi = self._custom[0, i]
             self._go_to(i, p, v, min(max(self._setpoints[0, i], lo), hi))
@@ -388,9 +392,3 @@ class ServoBank:
 
     def _update_torque_bounds(self) -> None:
         np.multiply(self._custom[2, :JAWS].T, self._per_amp[:JAWS], self._torque_bounds)
-
-
-def _read_only(array: np.ndarray) -> np.ndarray:
-    view = array.view()
-    view.flags.writeable = False
-    return view

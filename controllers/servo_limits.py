@@ -54,15 +54,18 @@ JAWS = N_DEVICES - 1
 """The jaws' device index."""
 
 
-SIMULATED_MODES = (Mode.STANDBY, Mode.DISABLED, Mode.POSITION, Mode.VELOCITY, Mode.CURRENT, Mode.TORQUE)
+SIMULATED_MODES = (Mode.STANDBY, Mode.DISABLED, Mode.POSITION, Mode.VELOCITY, Mode.CURRENT, Mode.TORQUE,
+                   Mode.INDEXED_RELATIVE_POSITION)
 """The protocol's modes [S] Table 7 a servo here runs (torque on the MKII only)."""
+
+POSITION_MODES = (Mode.POSITION, Mode.INDEXED_RELATIVE_POSITION)
+"""Modes whose setpoint is a position the profiled loop moves to (absolute, or from the index)."""
 
 DIRECT_MODES = (Mode.CURRENT, Mode.TORQUE)
 """Modes that set the device's torque directly, bypassing the tracking."""
 
 NOT_SIMULATED = {
     0x0D: "jaw calibration",
-    0x13: "indexed relative position",
     0x14: "position preset",
     0x15: "zero velocity",
     0x17: "kinematic position (base frame)",
@@ -166,6 +169,29 @@ LIMIT_KINDS = ("position", "velocity", "current")
 """The limits a device has, as the protocol's POSITION_LIMITS, VELOCITY_LIMITS and CURRENT_LIMITS [S]."""
 
 Pair = tuple[float, float]
+
+
+def indexed_target(origin: float, offset: float, reference: float, rotary: bool) -> float:
+    """Where an INDEXED_POSITION demand puts a device: ``origin + offset`` [rad | m]. A rotary
+    joint's offset is an angle, which [S] Table 11 wraps to [0, 2 pi) when read: of its turns
+    (``+ 2 pi k``), the one nearest to ``reference`` (where the joint's reference is) [A], so
+    that sending back what was read does not move the joint. The jaws' is a travel, not wrapped.
+    """
+    target = origin + offset
+    if rotary:
+        target += TURN * round((reference - target) / TURN)
+    return target
+
+
+TURN = 2.0 * math.pi
+"""[rad] One turn: what an indexed angle is wrapped by."""
+
+
+def read_only(array):
+    """A view of ``array`` that cannot be written through (the servos' state, for their readers)."""
+    view = array.view()
+    view.flags.writeable = False
+    return view
 
 
 def finite(value, what: str) -> float:

@@ -269,6 +269,42 @@ def test_disabled_ignores_commands_and_holds():
     assert servos.set_position(0, -3.0)
 
 
+def test_indexed_position_moves_from_the_index_captured_where_the_joint_was_and_wraps_to_the_nearest_turn():
+    # [S] Table 11: the index is captured from the joint's position on entering the mode; a demand
+    # sets the position relative to it, whose reading is wrapped to [0, 2 pi).
+    servos = bank()
+    measured = np.array(READY) + 0.05
+    servos.step(measured, np.zeros(6), 0.0, DT)  # the joints 0.05 rad past their references
+    servos.set_mode(2, Mode.INDEXED_RELATIVE_POSITION)
+    assert servos.mode(2) == Mode.INDEXED_RELATIVE_POSITION and servos.position_index[2] == measured[2]
+    assert servos.set_indexed_position(2, 0.3)
+    q, qd, _, _ = run(servos, 1500)
+    assert q[-1, 2] == pytest.approx(measured[2] + 0.3, abs=1e-12) and qd[-1, 2] == 0.0
+    assert servos.set_indexed_position(2, 2.0 * math.pi - 0.1)  # read back, this is 0.1 rad below the index
+    q, _, _, _ = run(servos, 1500)
+    assert q[-1, 2] == pytest.approx(measured[2] - 0.1, abs=1e-12) and servos.setpoints[0, 2] == pytest.approx(measured[2] - 0.1)
+    with pytest.raises(InvalidArgumentError, match="outside its limits"):
+        servos.set_indexed_position(2, -1.0)  # 0.65 - 1 (its nearest turn): below q3's 0 rad
+    assert servos.mode(2) == Mode.INDEXED_RELATIVE_POSITION and servos.position_index[2] == measured[2]
+
+
+def test_an_indexed_position_from_standby_starts_where_the_joint_is_then_moves_by_the_change():
+    # Reach's earlier SDK: "on first receiving indexed position an offset is created between the
+    # indexed position demand received and the current position"; the jaws' offset is a travel [m].
+    servos = bank(jaw=0.3)
+    start = np.array(servos.q_ref)
+    for i, first in ((4, 1.0), (JAWS, 0.004)):
+        assert servos.set_indexed_position(i, first) and servos.mode(i) == Mode.INDEXED_RELATIVE_POSITION
+    q, _, _, jaw = run(servos, 500)
+    assert np.all(q[:, 4] == start[4]) and jaw[-1] == pytest.approx(0.3)  # no jump
+    assert servos.set_indexed_position(4, 1.2) and servos.set_indexed_position(JAWS, 0.002)
+    q, _, _, jaw = run(servos, 1500)
+    rod = ServoLimits.for_arm("bravo7_2020").jaw_rad_per_m  # [rad/m]
+    assert q[-1, 4] == pytest.approx(start[4] + 0.2, abs=1e-12) and jaw[-1] == pytest.approx(0.3 - 0.002 * rod, abs=1e-9)
+    servos.set_mode(4, Mode.DISABLED)
+    assert not servos.set_indexed_position(4, 1.0) and servos.mode(4) == Mode.DISABLED
+
+
 def test_standby_holds_the_joint_where_it_is_when_entered():
     servos = bank()
     servos.set_position(4, 1.5)

@@ -195,12 +195,18 @@ class Physics:
     def _publish_limits(self) -> None:
         self.units.limits_from_servo(self.plant.bank.custom_limits, self._record.limits)
 
+    def _publish_index(self) -> None:
+        """The servos' position indexes in the positions' units (device order), as the jaws' and
+        the joints' positions are read (:mod:`~bravo_sim.tasks.serve.units`)."""
+        u = self.units
+        np.divide(self.plant.bank.position_index[::-1] - u.servo_offset, u.servo_scale, self._record.index)
+
     def _apply(self, command: Command) -> None:
         """One command to the servos, in their units; a refusal is counted, never raised."""
         bank, units, report, d = self.plant.bank, self.units, self.report, command.device
         i, kind, values = servo_index(d), command.kind, command.values
-        if kind == "end_velocity":
-            self.end_velocity.set(values)
+        if kind.startswith("end_velocity"):
+            self.end_velocity.set(values, local=kind.endswith("_local"))
             report.applied += 1
             return
         if d > 0 and not kind.endswith("_limits"):
@@ -221,6 +227,8 @@ class Physics:
                 done = True
             else:
                 done = getattr(bank, f"set_{kind}")(i, units.to_servo(kind, d, values[0]))
+            if kind in ("mode", "indexed_position"):
+                self._publish_index()
         except BravoSimError as exc:
             report.refused[kind] += 1
             report.last_refusal = str(exc)

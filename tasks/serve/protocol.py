@@ -4,8 +4,10 @@ A packet for an actuator (device IDs 0x01 jaws .. 0x07 base rotation) or for all
 each answers for itself) is either a request (REQUEST: one reply packet per readable packet ID
 asked, from the latest state snapshot), a heartbeat setting (HEARTBEAT_SET, _FREQUENCY: this
 client's, see :mod:`~bravo_sim.tasks.serve.heartbeat`) or a command (MODE, POSITION, VELOCITY,
-CURRENT, RELATIVE_POSITION, TORQUE on the MKII, the limits), checked here and queued for the physics. Setting a value
-sends no reply, as on the real arm; a value is read back with REQUEST.
+CURRENT, RELATIVE_POSITION, INDEXED_POSITION, TORQUE on the MKII, the limits), checked here and
+queued for the physics (INDEXED_POSITION: :meth:`~bravo_sim.controllers.servo.ServoBank.set_indexed_position`,
+read back as :func:`indexed`). Setting a value sends no reply, as on the real arm; a value is read
+back with REQUEST.
 
 What the real arm does not answer gets no answer here either, and is counted
 (:class:`Counters`): an unknown device or packet ID, a packet this simulation does not act on,
@@ -15,8 +17,9 @@ position limits (the protocol ignores those, Reach protocol Table 10) is refused
 arm does not move. Within the absurd bound, a velocity or current beyond its limit is clamped
 by the servo (Tables 9 and 12).
 
-KM_END_POS (set, or read with REQUEST) and KM_END_VEL to the base computer (0x0E) move the end
-effector: see :mod:`~bravo_sim.tasks.serve.kinematic` for their frame, units and assumptions.
+KM_END_POS (set, or read with REQUEST), KM_END_VEL and KM_END_VEL_LOCAL to the base computer
+(0x0E) move the end effector: see :mod:`~bravo_sim.tasks.serve.kinematic` for their frames, units
+and assumptions. The F/T sensor (0x0D) is read, and tared, by ATI_FT_READING (Table 36).
 
 Identity and health are simulated, constant and plausible, and say so: see :data:`IDENTITY`.
 """
@@ -29,12 +32,14 @@ from collections import Counter
 from collections.abc import Callable, Hashable, Sequence
 from dataclasses import dataclass, field
 
-from bravo_sim.errors import BravoSimError
+import numpy as np
+
+from bravo_sim.controllers.servo_limits import TURN
 from bravo_sim.reach.codec import Packet
 from bravo_sim.reach.ids import DeviceID, Mode, PacketID
 from bravo_sim.tasks.serve.shared import Command, CommandQueue, Record, Snapshot
 from bravo_sim.tasks.serve.heartbeat import SLOTS, Heartbeats
-from bravo_sim.tasks.serve.kinematic import EndPose, refusal
+from bravo_sim.tasks.serve.kinematic import PoseSolver
 from bravo_sim.tasks.serve.session_log import ProtocolLog
 
 DEVICES = 7
@@ -45,7 +50,7 @@ FORCE_TORQUE = int(DeviceID.FORCE_TORQUE_SENSOR)
 Table 36: "If a force torque sensor is not attached to the system, no information will be returned")."""
 COMPUTE = int(DeviceID.COMPUTE)
 """The base computer: the end-effector packets go to it (:mod:`~bravo_sim.tasks.serve.kinematic`)."""
-_POSE = struct.Struct("<6f")
+_POSE = _TARE = struct.Struct("<6f")
 
 ABSURD_FACTOR = 10.0
 """A setpoint beyond this many times its factory limit is refused as absurd, not clamped [A]:
@@ -88,7 +93,8 @@ LAYOUT = {
     "mode": DEVICES,  # Mode values
     "limits": (DEVICES, 6),  # position max, min; velocity max, min; current max, min (device units)
     "status": DEVICES,  # HardwareFlag bits
-    "force_torque": 6,  # [N, N m] the F/T sensor's [FX, FY, FZ, TX, TY, TZ] in its frame (zeros: no sensor)
+    "force_torque": 6,  # [N, N m] the F/T sensor's [FX, FY, FZ, TX, TY, TZ] in its frame (zeros: no sensor), untared
+    "index": DEVICES,  # the position index (the servo's) in the position's units
 }
 """The snapshot the physics publishes and the protocol reads (:mod:`~bravo_sim.tasks.serve.shared`)."""
 
@@ -119,13 +125,18 @@ class Counters:
     refused: Counter = field(default_factory=Counter)
 
 
-def _floats(*values: float) -> bytes:
-    return struct.pack(f"<{len(values)}f", *values)
+def indexed(record: Record, k: int) -> float:
+    """Device index ``k``'s INDEXED_POSITION reading: its position less the index captured on
+    entering mode INDEXED_RELATIVE_POSITION (the servo's), a joint's wrapped to [0, 2 pi) [rad]
+    (Reach protocol Table 11), the jaws' (``k`` 0) as it is [mm] [A] (a travel, not an angle)."""
+    offset = float(record.position[k] - record.index[k])
+    return offset if k == 0 else offset % TURN
 
 
 READINGS: dict[int, Callable[[Record, int, Identity], bytes]] = {
     PacketID.MODE: lambda r, k, i: bytes([int(r.mode[k])]),
     PacketID.POSITION: lambda r, k, i: _F.pack(r.position[k]),
+    PacketID.INDEXED_POSITION: lambda r, k, i: _F.pack(indexed(r, k)),
     PacketID.VELOCITY: lambda r, k, i: _F.pack(r.velocity[k]),
     PacketID.CURRENT: lambda r, k, i: _F.pack(r.current[k]),
     PacketID.TORQUE: lambda r, k, i: _F.pack(r.torque[k]),
@@ -145,9 +156,13 @@ READINGS: dict[int, Callable[[Record, int, Identity], bytes]] = {
 """Each readable packet (besides the client's own heartbeat settings) of device index k."""
 
 SETPOINTS = {PacketID.POSITION: "position", PacketID.VELOCITY: "velocity", PacketID.CURRENT: "current",
-             PacketID.RELATIVE_POSITION: "relative_position", PacketID.TORQUE: "torque"}
+             PacketID.RELATIVE_POSITION: "relative_position", PacketID.INDEXED_POSITION: "indexed_position",
+             PacketID.TORQUE: "torque"}
 LIMITS = {PacketID.POSITION_LIMITS: (0, "position_limits"), PacketID.VELOCITY_LIMITS: (2, "velocity_limits"),
           PacketID.CURRENT_LIMITS: (4, "current_limits")}
+END_EFFECTOR = {PacketID.KM_END_POS: "end_pose", PacketID.KM_END_VEL: "end_velocity",
+                PacketID.KM_END_VEL_LOCAL: "end_velocity_local"}
+"""What the base computer does with each end-effector command."""
 KNOWN = frozenset(int(p) for p in PacketID)
 """Every packet ID the protocol defines."""
 READ_ONLY = frozenset(READINGS) - {PacketID.MODE, *SETPOINTS, *LIMITS}
@@ -169,12 +184,12 @@ class Protocol:
         identity: What the devices say of themselves.
         log: Where what the protocol did is noted (the session log's ``/protocol``), or None.
         force_torque: The arm has the F/T sensor: device 0x0D answers a REQUEST of ATI_FT_READING.
-        end_pose: KM_END_POS's kinematics (None: the base computer, 0x0E, is not served).
+        end_pose: KM_END_POS's solver (None: the base computer, 0x0E, is not served).
     """
 
     def __init__(self, snapshot: Snapshot, commands: CommandQueue, heartbeats: Heartbeats, factory_limits, factory_torques,
                  modes: Sequence[int], identity: Identity = IDENTITY, log: ProtocolLog | None = None, force_torque: bool = False,
-                 end_pose: EndPose | None = None):
+                 end_pose: PoseSolver | None = None):
         self.force_torque = force_torque
         self.end_pose = end_pose
         self.snapshot, self.commands, self.heartbeats, self.identity, self.log = snapshot, commands, heartbeats, identity, log
@@ -186,6 +201,8 @@ class Protocol:
         """Per device: position, velocity, current, torque."""
         self.counters = Counters()
         self._state = snapshot.record()
+        self._tare = np.zeros(6)
+        """[N, N m] The F/T reading at the last tare (the I/O thread's)."""
 
     def respond(self, client: Hashable, packet: Packet, now: float) -> list[Packet]:
         """The replies to ``packet`` from ``client`` (empty for a command or what is ignored)."""
@@ -225,37 +242,27 @@ class Protocol:
         return self._ignore("read only" if pid in READ_ONLY else "not simulated" if pid in KNOWN else "unknown packet")
 
     def _end_effector(self, pid: int, data: bytes) -> list[Packet]:
-        """The base computer's KM_END_POS (set or read) and KM_END_VEL: the kinematic module's."""
+        """The base computer's KM_END_POS (set: to the IK's thread; or read), KM_END_VEL and KM_END_VEL_LOCAL."""
         state = self._state
         self.snapshot.read_into(state)
         if pid == PacketID.REQUEST:
             if PacketID.KM_END_POS not in data:
                 return self._ignore("not readable")
             self.counters.replies += 1
-            pose = self.end_pose.pose(self.end_pose.model_joints(state.position))
-            return [Packet(COMPUTE, PacketID.KM_END_POS, _POSE.pack(*pose))]
-        if pid not in (PacketID.KM_END_POS, PacketID.KM_END_VEL):
+            return [Packet(COMPUTE, PacketID.KM_END_POS, _POSE.pack(*self.end_pose.pose(state.position)))]
+        kind = END_EFFECTOR.get(pid)
+        if kind is None:
             return self._ignore("not simulated" if pid in KNOWN else "unknown packet")
         if len(data) != _POSE.size:
             return self._ignore("bad length")
         values = _POSE.unpack(data)
         if not all(math.isfinite(v) for v in values):
             self._refuse("not finite")
-        elif pid == PacketID.KM_END_VEL:
-            self._queue("end_velocity", (DEVICES - 1,), values)
+        elif kind == "end_pose":
+            self.end_pose.submit(values, state.position.copy())
+            self.outcome = "solving"
         else:
-            try:
-                readings = self.end_pose.readings(self.end_pose.joints(values, self.end_pose.model_joints(state.position)))
-            except BravoSimError as exc:
-                self._refuse(refusal(exc))
-                return []
-            if not all(state.limits[k + 1, 1] <= r <= state.limits[k + 1, 0] for k, r in enumerate(readings)):
-                self._refuse("outside limits")
-                return []
-            for k, r in enumerate(readings):
-                self.commands.put(Command("position", k + 1, (float(r),)))
-            self.counters.commands += len(readings)
-            self.outcome = "queued"
+            self._queue(kind, (DEVICES - 1,), values)
         return []
 
     def _ignore(self, reason: str) -> list[Packet]:
@@ -274,15 +281,22 @@ class Protocol:
         return replies
 
     def _force_torque(self, pid: int, data: bytes) -> list[Packet]:
-        """The F/T sensor's reading, 6 floats [FX, FY, FZ, TX, TY, TZ] [N, N m] (Table 36), for a
-        REQUEST of ATI_FT_READING; its tare (6 zeros sent) and anything else are not simulated."""
+        """The F/T sensor's reading less its tare, 6 floats [FX, FY, FZ, TX, TY, TZ] [N, N m], for a
+        REQUEST of ATI_FT_READING; ATI_FT_READING of six 0.0 tares it (Table 36: "send 6 x float
+        (0.0) to tare the sensor readings"): the reading now becomes its zero."""
+        self.snapshot.read_into(self._state)
+        if pid == PacketID.ATI_FT_READING:
+            if len(data) != _TARE.size or any(_TARE.unpack(data)):
+                return self._ignore("bad length" if len(data) != _TARE.size else "not a tare")
+            self._tare[:] = self._state.force_torque
+            self.outcome = "tared"
+            return []
         if pid != PacketID.REQUEST:
             return self._ignore("not simulated")
         if not 1 <= len(data) <= SLOTS or PacketID.ATI_FT_READING not in data:
             return self._ignore("not readable")
-        self.snapshot.read_into(self._state)
         self.counters.replies += 1
-        return [Packet(FORCE_TORQUE, PacketID.ATI_FT_READING, _floats(*self._state.force_torque))]
+        return [Packet(FORCE_TORQUE, PacketID.ATI_FT_READING, _TARE.pack(*(self._state.force_torque - self._tare)))]
 
     def _request(self, client: Hashable, targets, data: bytes) -> list[Packet]:
         if not 1 <= len(data) <= SLOTS:
@@ -360,7 +374,7 @@ class Protocol:
         if kind == "torque" and Mode.TORQUE not in self.modes:
             self._ignore("no torque mode on this arm")
             return
-        which = {"position": 0, "relative_position": 0, "velocity": 1, "current": 2, "torque": 3}[kind]
+        which = {"position": 0, "relative_position": 0, "indexed_position": 0, "velocity": 1, "current": 2, "torque": 3}[kind]
         if any(abs(value) > self.absurd[k][which] for k in targets):
             self._refuse("absurd")
             return
@@ -376,6 +390,8 @@ class Protocol:
         self._queue(kind, targets, (value,))
 
     def _queue(self, kind: str, targets, values: tuple) -> None:
+        if self.end_pose is not None and not kind.endswith("_limits"):
+            self.end_pose.supersede()  # a pose still being solved must not override this
         for k in targets:
             self.commands.put(Command(kind, k, values))
             self.counters.commands += 1

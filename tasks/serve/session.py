@@ -91,7 +91,7 @@ class _Session:
         snapshot, commands, heartbeats = Snapshot(LAYOUT), CommandQueue(), Heartbeats()
         self.log = SessionLog(pending, plant, _log_ticks(options, plant.model.opt.timestep)) if pending is not None else None
         record, protocol_log, events = (self.log.ticks.record, self.log.protocol, self.log.events) if self.log else (None, None, None)
-        from bravo_sim.tasks.serve.kinematic import EndPose
+        from bravo_sim.tasks.serve.kinematic import EndPose, PoseSolver
 
         self.view = None
         if options.live:
@@ -100,9 +100,10 @@ class _Session:
             record = _live_record(self.view, record, plant, events)
         units = DeviceUnits.for_arm(options.arm)
         self.physics = Physics(plant, units, options.speed, snapshot, commands, record, protocol_log, events)
+        self.solver = PoseSolver(EndPose(options.arm, units), snapshot, commands, protocol_log)
         self.protocol = Protocol(snapshot, commands, heartbeats, self.physics.factory_limits(), self.physics.factory_torques(),
                                  plant.modes, log=protocol_log, force_torque=plant.force_torque is not None,
-                                 end_pose=EndPose(options.arm, units))
+                                 end_pose=self.solver)
         self.io = IoLoop(endpoints, self.protocol.respond, self.protocol.beat, heartbeats, log=protocol_log)
         self.threads = [threading.Thread(target=self.physics.run, name="bravo-sim physics", daemon=True),
                         threading.Thread(target=self.io.run, name="bravo-sim protocol", daemon=True)]
@@ -116,6 +117,9 @@ class _Session:
         try:
             for thread in self.threads:
                 thread.start()
+            snapshot, first = self.physics.snapshot, time.monotonic() + JOIN_TIMEOUT
+            while snapshot.version < 2 and not self.physics.finished.is_set() and time.monotonic() < first:
+                time.sleep(0.001)  # the first step published: no client reads the state before any step
             host, port = self.endpoints[0].address
             print(f"listening on udp://{host}:{port}", file=out, flush=True)
             for endpoint in self.endpoints[1:]:
@@ -160,13 +164,14 @@ class _Session:
         """Stop both threads and wait for them (with the signals held: nothing interrupts the joins)."""
         self.physics.stop()
         self.io.stop()
+        self.solver.stop()
         for thread in self.threads:
             thread.join(JOIN_TIMEOUT)
         self.io.close()
 
     def _figures(self, outcome: Outcome, wall: float) -> dict:
         """The session in numbers (the summary's and the log's ``/metrics``)."""
-        physics, counters = self.physics.report, self.protocol.counters
+        physics, counters, solver = self.physics.report, self.protocol.counters, self.solver
         simulated = physics.steps * self.physics.plant.model.opt.timestep
         return {
             "status": outcome.status, "end": outcome.message, "scenario": self.options.scene, "arm": self.options.arm,
@@ -174,7 +179,8 @@ class _Session:
             "margin": simulated / physics.busy_s if physics.busy_s > 0 else None,
             "packets": counters.packets, "replies": counters.replies, "heartbeats": counters.heartbeats,
             "bad_frames": sum(endpoint.decoder.dropped + endpoint.traffic.oversized for endpoint in self.endpoints),
-            "commands": counters.commands, "applied": physics.applied, "refused": dict(counters.refused + physics.refused),
+            "commands": counters.commands + solver.queued, "applied": physics.applied,
+            "refused": dict(counters.refused + physics.refused + solver.refused),
             "ignored": dict(counters.ignored), "ignored_while_disabled": physics.ignored, "bad_state": list(physics.bad_state),
             "faults": self.io.faults,
         }

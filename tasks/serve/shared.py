@@ -70,7 +70,7 @@ class Snapshot:
             return self.version
 
 
-KINDS = ("mode", "position", "velocity", "current", "relative_position", "indexed_position",
+KINDS = ("mode", "position", "velocity", "current", "relative_position", "indexed_position", "torque", "end_velocity", "end_velocity_local",
          "position_limits", "velocity_limits", "current_limits")
 """What a command sets: a device's mode, one of its setpoints, or one of its limits."""
 

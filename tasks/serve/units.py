@@ -63,10 +63,11 @@ class DeviceUnits:
         return cls(model_scale, model_offset, servo_scale, servo_offset, np.sign(servo_scale) * MILLI)
 
     def to_servo(self, kind: str, device: int, value: float) -> float:
-        """A setpoint of ``kind`` (``position``, ``velocity``, ``current``, ``torque``) in the servo's units."""
+        """A setpoint of ``kind`` (``position``, ``velocity``, ``current``, ``torque``, or
+        ``indexed_position``: a position from the index, so scaled and not offset) in the servo's units."""
         if kind == "position":
             return float(self.servo_scale[device] * value + self.servo_offset[device])
-        if kind == "velocity":
+        if kind in ("velocity", "indexed_position"):
             return float(self.servo_scale[device] * value)
         if kind == "torque":  # [N m], the device's sense
             return float(np.sign(self.servo_scale[device]) * value)
