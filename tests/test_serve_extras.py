@@ -1,5 +1,6 @@
 """``bravo-sim serve``'s extras: the live view (``--live``) and the force/torque sensor of the
-``bravo7_mk2_ft`` arm (ATI_FT_READING from device 0x0D), each against its own server on loopback."""
+``bravo7_mk2_ft`` arm (ATI_FT_READING from device 0x0D: read, tared, the water's drag on the jaws in it),
+each against its own server on loopback (the drag in process)."""
 
 from __future__ import annotations
 
@@ -86,6 +87,7 @@ def test_the_ft_sensor_balances_what_hangs_beyond_it_and_other_arms_have_none():
         replies = [r for r in client.receive(2.0, count=1) if r.packet_id == PacketID.ATI_FT_READING]
         reported = positions(client)
         client.close()
+        tared = _tare_with_pybravo(served.port)
         mk2 = start_server("--arm", "bravo7_mk2", "--duration", "60")
         try:
             other = UdpClient(mk2.port)
@@ -115,3 +117,96 @@ def test_the_ft_sensor_balances_what_hangs_beyond_it_and_other_arms_have_none():
     assert np.allclose(reading[:3], frame.T @ support_force, atol=FT_FORCE_TOLERANCE), (reading, frame.T @ support_force)
     assert np.allclose(reading[3:], frame.T @ support_torque, atol=FT_TORQUE_TOLERANCE), (reading, frame.T @ support_torque)
     assert abs(np.linalg.norm(reading[:3]) - (0.64 - 0.16) * 9.81) < FT_FORCE_TOLERANCE  # 0.64 kg, 0.16 L: [K2] Tables 3, 5
+    # Table 36: "send 6 x float (0.0) to tare the sensor readings": the reading then starts from zero.
+    zeroed, after_other, turned = tared
+    assert np.abs(zeroed).max() < 1e-3 and np.abs(after_other).max() < 1e-3, tared  # six non-zeros are no tare
+    assert np.linalg.norm(turned[:3]) > 0.5, turned  # [N] the wrist turned: the weight's direction changed, a tare is no freeze
+
+
+def _tare_with_pybravo(port: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tare device 0x0D and read it back (pybravo's framing), send a non-tare, then turn the wrist
+    by 1 rad and read again: the three readings."""
+    from tests.test_serve_commands import PyBravoWire
+
+    wire = PyBravoWire(port)
+    try:
+        wire.send(0x0D, PacketID.ATI_FT_READING, struct.pack("<6f", *[0.0] * 6))
+        time.sleep(0.05)
+        zeroed = np.array(struct.unpack("<6f", wire.ask(0x0D, PacketID.ATI_FT_READING)))
+        wire.send(0x0D, PacketID.ATI_FT_READING, struct.pack("<6f", *[1.0] * 6))
+        time.sleep(0.05)
+        after_other = np.array(struct.unpack("<6f", wire.ask(0x0D, PacketID.ATI_FT_READING)))
+        wrist = struct.unpack("<f", wire.ask(0x02, PacketID.POSITION))[0]
+        wire.send(0x02, PacketID.POSITION, struct.pack("<f", wrist + 1.0 if wrist < 3.0 else wrist - 1.0))
+        time.sleep(1.0)
+        turned = np.array(struct.unpack("<6f", wire.ask(0x0D, PacketID.ATI_FT_READING)))
+    finally:
+        wire.close()
+    return zeroed, after_other, turned
+
+
+def _water_on_the_jaws(model, data, site: int, root: int) -> np.ndarray:
+    """The water's wrench on the bodies beyond the sensor, [F, T about the site] (6,) [N, N m] in the
+    world frame, by hand: the ellipsoid fluid formulas written out in numpy
+    (:mod:`bravo_sim.water.ellipsoid_fluid`) geom by geom, and each carrier's lift, gravcomp m g at its
+    centre of mass (MuJoCo's gravcomp)."""
+    import mujoco
+
+    from bravo_sim.water.ellipsoid_fluid import FluidCoefficients, ellipsoid_fluid_wrench
+
+    def beyond(body: int) -> bool:
+        while body > 0 and body != root:
+            body = int(model.body_parentid[body])
+        return body == root
+
+    total, velocity = np.zeros(6), np.zeros(6)
+    for g in range(model.ngeom):
+        fluid = model.geom_fluid[g]
+        if fluid[0] == 0 or not beyond(int(model.geom_bodyid[g])):
+            continue
+        size = model.geom_size[g]
+        semi = {int(mujoco.mjtGeom.mjGEOM_SPHERE): np.full(3, size[0]),
+                int(mujoco.mjtGeom.mjGEOM_CYLINDER): np.array([size[0], size[0], size[1]])}[int(model.geom_type[g])]
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, g, velocity, 1)
+        rotation = data.geom_xmat[g].reshape(3, 3)
+        force, torque = ellipsoid_fluid_wrench(semi, FluidCoefficients(*fluid[1:6]), velocity[3:] - rotation.T @ model.opt.wind,
+                                               velocity[:3], model.opt.density, model.opt.viscosity, fluid[6:9], fluid[9:12])
+        total[:3] += rotation @ force
+        total[3:] += rotation @ torque + np.cross(data.geom_xpos[g] - data.site_xpos[site], rotation @ force)
+    for b in range(model.nbody):
+        if beyond(b) and model.body_gravcomp[b] > 0:
+            lift = -model.body_gravcomp[b] * model.body_mass[b] * model.opt.gravity
+            total[:3] += lift
+            total[3:] += np.cross(data.xipos[b] - data.site_xpos[site], lift)
+    return total
+
+
+def test_the_ft_reading_holds_the_waters_drag_on_the_jaws():
+    # Held in a 0.3 m/s current, the sensor feels the drag on the jaws and fingers (MuJoCo's
+    # passive forces, which its force/torque sensors leave out) beside what it feels in still water.
+    import mujoco
+
+    from bravo_sim.tasks.serve.options import ServeOptions
+    from bravo_sim.tasks.serve.plant import build_plant
+
+    readings, waters = [], []
+    for current in (0.0, 0.3):
+        plant = build_plant(ServeOptions(arm="bravo7_mk2_ft", scene="empty", current=current))
+        model, data, sensor = plant.model, plant.data, plant.force_torque
+        for _ in range(1000):  # 2 s: the servos' hold settles (to ~1e-9 rad/s)
+            plant.step()
+            mujoco.mj_step(model, data)
+        mujoco.mj_forward(model, data)  # sensors, fingers and bodies at one state
+        sensor.update()
+        water = _water_on_the_jaws(model, data, sensor.site, sensor.root)
+        frame = data.site_xmat[sensor.site].reshape(3, 3)
+        raw = data.sensordata[model.sensor("ft_force").adr[0]:][:3], data.sensordata[model.sensor("ft_torque").adr[0]:][:3]
+        # The reading is MuJoCo's sensors less the water's wrench, in the sensor's frame.
+        assert np.allclose(sensor.reading[:3], raw[0] - frame.T @ water[:3], atol=1e-9), (sensor.reading, water)
+        assert np.allclose(sensor.reading[3:], raw[1] - frame.T @ water[3:], atol=1e-9), (sensor.reading, water)
+        readings.append(sensor.reading.copy())
+        waters.append(np.r_[frame.T @ water[:3], frame.T @ water[3:]])  # in the sensor's frame
+    change, drag = readings[1] - readings[0], waters[1] - waters[0]  # the lift is the same in both: the drag is left
+    # The arm held still: the current changes the reading by minus the drag (link 6 need not hold what the water pushes).
+    assert np.linalg.norm(drag[:3]) > 0.15, drag  # [N] ~ 1/2 rho C_D D L U^2 on the jaws: a quarter newton
+    assert np.allclose(change, -drag, atol=0.03 * np.linalg.norm(drag[:3])), (change, drag)

@@ -22,7 +22,8 @@ from bravo_sim.controllers.protocol import Controller
 from bravo_sim.controllers.servo import ServoBank
 from bravo_sim.controllers.servo_drive import drive
 from bravo_sim.controllers.servo_limits import SIMULATED_MODES
-from bravo_sim.mjcf.jaws import FT_FORCE, FT_SITE, FT_TORQUE, has_ft_sensor
+from bravo_sim.force_torque import ForceTorque
+from bravo_sim.mjcf.jaws import has_ft_sensor
 from bravo_sim.model import JAW_JOINTS
 from bravo_sim.reach.ids import Mode
 from bravo_sim.tasks.run.config import RunConfig
@@ -49,7 +50,7 @@ class ServedPlant:
         fish: The fish's body id (its contacts with the arm are intended).
         jaw_velocity: The left finger's ``qvel`` (1,) view [rad/s].
         modes: The MODE values the servos act on.
-        force_torque: The force/torque sensor (``bravo7_mk2_ft`` only), or None.
+        force_torque: The force/torque sensor (``bravo7_mk2_ft`` only; :mod:`bravo_sim.force_torque`), or None.
     """
 
     model: mujoco.MjModel
@@ -62,54 +63,6 @@ class ServedPlant:
     jaw_velocity: np.ndarray
     modes: tuple[int, ...]
     force_torque: ForceTorque | None = None
-
-
-class ForceTorque:
-    """The F/T sensor's reading: MuJoCo's ``force`` and ``torque`` sensors at its site
-    (:data:`bravo_sim.mjcf.jaws.FT_SITE`, DH frame 6 at the flange), with the lift of the
-    buoyancy carriers beyond it added, which MuJoCo's sensors leave out (they are built from
-    the bodies' accelerations and the contact and applied forces, and the carriers' ``gravcomp``
-    is a passive force: without it the sensor would weigh the jaws' added mass and not their
-    buoyancy). The drag on the jaws (MuJoCo's fluid model, also passive) is left out likewise.
-
-    Attributes:
-        reading: [FX, FY, FZ, TX, TY, TZ] (6,) [N, N m]: the wrench link 6 exerts on the jaws,
-            at the site, in its frame (the sensor's, untared).
-    """
-
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData):
-        self.data, self.site = data, model.site(FT_SITE).id
-        root = int(model.site_bodyid[self.site])
-        beyond = [b for b in range(model.nbody) if _descends(model, b, root) and model.body_gravcomp[b] > 0]
-        self._bodies = beyond
-        # [N] Each carrier's passive lift: gravcomp x its mass x g, upward (MuJoCo's gravcomp).
-        self._lift = [-model.body_gravcomp[b] * model.body_mass[b] * model.opt.gravity for b in beyond]
-        self._lift_sum = np.sum(self._lift, axis=0) if beyond else np.zeros(3)
-        self._sensor = (slice(model.sensor(FT_FORCE).adr[0], model.sensor(FT_FORCE).adr[0] + 3),
-                        slice(model.sensor(FT_TORQUE).adr[0], model.sensor(FT_TORQUE).adr[0] + 3))
-        self.reading = np.zeros(6)
-        self._arm, self._moment, self._world, self._local = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
-
-    def update(self) -> None:
-        """The reading from the sensors as the last ``mj_step`` computed them (no allocation)."""
-        d, r, world, local, moment = self.data, self.reading, self._world, self._local, self._moment
-        mat, origin = d.site_xmat[self.site], d.site_xpos[self.site]
-        mujoco.mju_mulMatTVec3(local, mat, self._lift_sum)
-        np.subtract(d.sensordata[self._sensor[0]], local, r[:3])
-        world[:] = 0.0
-        for b, lift in zip(self._bodies, self._lift):
-            np.subtract(d.xipos[b], origin, self._arm)
-            mujoco.mju_cross(moment, self._arm, lift)
-            world += moment
-        mujoco.mju_mulMatTVec3(local, mat, world)
-        np.subtract(d.sensordata[self._sensor[1]], local, r[3:])
-
-
-def _descends(model: mujoco.MjModel, body: int, root: int) -> bool:
-    """Whether ``body`` is ``root`` or below it."""
-    while body > 0 and body != root:
-        body = int(model.body_parentid[body])
-    return body == root
 
 
 def place_scene(model: mujoco.MjModel, data: mujoco.MjData, scene: str) -> None:
@@ -132,6 +85,6 @@ def build_plant(options: ServeOptions) -> ServedPlant:
     bank = ServoBank.for_model(model, data, options.arm)
     jaw_dof = int(model.joint(JAW_JOINTS[0]).dofadr[0])
     modes = tuple(int(m) for m in SIMULATED_MODES if bank.limits.torque_mode or m != Mode.TORQUE)
-    force_torque = ForceTorque(model, data) if has_ft_sensor(arm_parameters(options.arm)) else None
+    force_torque = ForceTorque(model, data, options.arm, config.drag_model) if has_ft_sensor(arm_parameters(options.arm)) else None
     return ServedPlant(model, data, index, controller, bank, drive(bank, controller, model, data),
                        model.body(bravo_sim.FISH_BODY).id, data.qvel[jaw_dof : jaw_dof + 1], modes, force_torque)
