@@ -116,7 +116,7 @@ LAYERS = (
     ("bravo_sim.model_files", "bravo_sim.model", "bravo_sim.sensors", "bravo_sim.runtime",  # loading, process plumbing
      "bravo_sim.reach"),  # Reach's serial protocol: IDs, wire format, devices as joints
     ("bravo_sim.water", "bravo_sim"),  # what the water does; the package's lazy API (model and water names)
-    ("bravo_sim.mjcf", "bravo_sim.planning"),  # the model generator; where the arm goes and when
+    ("bravo_sim.mjcf", "bravo_sim.planning", "bravo_sim.force_torque"),  # the model generator; where the arm goes and when; the F/T sensor on a built model
     ("bravo_sim.recording",),  # what a run records, logs and streams
     ("bravo_sim.controllers",),
     ("bravo_sim.tasks.scenarios",),  # case studies as plans
