@@ -11,7 +11,9 @@ They are listed by the module that defines them:
 * :mod:`bravo_sim.names`: the light names of the arms, drag models and scenes;
 * :mod:`bravo_sim.model`: loading a model, the names and indices of its elements, the arm's
   state views, poses;
-* :mod:`bravo_sim.water.forces`: the water's generalized forces on the arm, split by cause.
+* :mod:`bravo_sim.water.forces`: the water's generalized forces on the arm, split by cause;
+* :mod:`bravo_sim.flow`: the tank's current fields (``current_field``) and the per-tick
+  forcing that makes each link feel the flow where it is (``FieldForcing``).
 """
 
 from __future__ import annotations
@@ -31,7 +33,10 @@ _LAZY = {
         "DEFAULT_SCENE",
         "DRAG_MODEL_NAMES",
         "SCENE_NAMES",
+        "CURRENT_FIELD_NAMES",
     ),
+    "bravo_sim.flow.field": ("current_field",),
+    "bravo_sim.flow.forcing": ("FieldForcing",),
     "bravo_sim.model": (
         "ARM_ACTUATORS",
         "ARM_JOINTS",

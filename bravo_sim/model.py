@@ -126,6 +126,17 @@ def set_current(model: mujoco.MjModel, velocity: Sequence[float]) -> None:
     model.opt.wind[:] = v
 
 
+def _field_wind(field) -> np.ndarray:
+    """The wind a field's model starts with: its velocity (uniform) or its flow at the reference point."""
+    from bravo_sim.flow.field import REFERENCE_POINT
+
+    if not hasattr(field, "velocity") or not hasattr(field, "uniform"):
+        raise InvalidArgumentError(f"current_field must be a current field (bravo_sim.current_field), got {field!r}")
+    if field.uniform:
+        return np.asarray(field.vector, dtype=float)
+    return np.asarray(field.velocity(np.array([REFERENCE_POINT]))[0], dtype=float)
+
+
 def load_model(
     water: bool = True,
     current: Sequence[float] = (0.0, 0.0, 0.0),
@@ -134,6 +145,7 @@ def load_model(
     contacts: bool = True,
     drag: str = DEFAULT_DRAG_MODEL,
     arm: str = DEFAULT_ARM,
+    current_field=None,
 ) -> mujoco.MjModel:
     """Load the Bravo 7 in its tank (or alone) with the run-time choices applied.
 
@@ -146,18 +158,27 @@ def load_model(
         contacts: False disables all contacts.
         drag: ``"ellipsoid"`` (default) or ``"strip"``; see :data:`DRAG_MODELS`.
         arm: ``"bravo7_2020"`` (default), ``"bravo7_mk2"`` or ``"bravo7_mk2_ft"``; see :data:`ARMS`.
+        current_field: A current field (:func:`bravo_sim.current_field`) instead of ``current``.
+            A uniform one sets the wind to its velocity (the same model as ``current=``); any
+            other sets the wind to its flow at the arm's base, and the local flow needs a
+            :class:`bravo_sim.FieldForcing` on the model and its data, updated every tick.
 
     Returns:
         The compiled model.
 
     Raises:
         UnknownNameError: Unknown scene, drag model or arm.
-        InvalidArgumentError: Bad current, or a current without water.
+        InvalidArgumentError: Bad current, a current without water, or both ``current`` and
+            ``current_field``.
     """
     for name, flag in (("water", water), ("joint_limits", joint_limits), ("contacts", contacts)):
         if not isinstance(flag, (bool, np.bool_)):
             raise InvalidArgumentError(f"{name} must be True or False, got {flag!r}")
     velocity = _vector3("current", current)
+    if current_field is not None:
+        if np.any(velocity != 0.0):
+            raise InvalidArgumentError("give current or current_field, not both (a field holds its own speed)")
+        velocity = _field_wind(current_field)
     if not water and np.any(velocity != 0.0):
         raise InvalidArgumentError("a current needs water: pass water=True or current=(0, 0, 0)")
     spec = mujoco.MjSpec.from_file(str(model_path(scene, drag, arm)))

@@ -26,3 +26,13 @@ SCENE_NAMES = ("tank", "arm")
 """The scenes: the tank with the arm in it (the default), or the arm alone (menagerie style)."""
 
 DEFAULT_SCENE = SCENE_NAMES[0]
+
+CURRENT_FIELD_NAMES = ("uniform", "ras", "grid")
+"""The tank's water (:func:`bravo_sim.current_field`): one uniform current (MuJoCo's ``wind``,
+the default), the rotational flow of a circular RAS tank, or a measured or computed field
+read from a file."""
+
+DEFAULT_CURRENT_FIELD = CURRENT_FIELD_NAMES[0]
+
+FISH_DENSITY_NAMES = ("none", "low", "medium", "high")
+"""Stocking densities of the ``ras`` field's fish factor on the mean flow (Plew et al. 2015)."""

@@ -87,6 +87,19 @@ class InverseDynamicsController:
         self._minus_kp = -np.broadcast_to(np.asarray(gains.kp, float), (6,)).copy()
         self._minus_kd = -np.broadcast_to(np.asarray(gains.kd, float), (6,)).copy()
         self._scratch = np.zeros(6)
+        self._known_force = None
+
+    def know_force(self, generalized: np.ndarray) -> None:
+        """Tell the law of a generalized force on the arm's joints [N m] (6,) that the plant
+        applies beyond its model's own passive forces, updated in place by its owner (a current
+        field's correction, :attr:`bravo_sim.FieldForcing.known`): every step subtracts it from
+        ``mj_inverse``'s torque. Call before :meth:`fast_step`; without it the step is as before.
+
+        Raises:
+            InvalidArgumentError: Not a float64 array of shape (6,).
+        """
+        self._check_views(generalized)
+        self._known_force = generalized
 
     @property
     def commanded_torque(self) -> np.ndarray:
@@ -113,7 +126,8 @@ class InverseDynamicsController:
         model, data, inverse = self.model, self.data, mujoco.mj_inverse
         own_qpos, own_qvel, qacc = self._qpos, self._qvel, self._qacc
         minus_kp, minus_kd, scratch = self._minus_kp, self._minus_kd, self._scratch
-        multiply, add = np.multiply, np.add
+        multiply, add, subtract = np.multiply, np.add, np.subtract
+        known, torque = self._known_force, self._torque
 
         def law(r: np.ndarray) -> None:
             multiply(qpos, minus_kp, qacc)
@@ -124,7 +138,14 @@ class InverseDynamicsController:
             own_qvel[:] = qvel
             inverse(model, data)
 
-        return law
+        if known is None:
+            return law
+
+        def law_knowing_the_force(r: np.ndarray) -> None:
+            law(r)
+            subtract(torque, known, torque)  # the plant's extra force does that part of the work
+
+        return law_knowing_the_force
 
     def fast_step(self, qpos: np.ndarray, qvel: np.ndarray, out: np.ndarray) -> Step:
         """The control law as a closure ``step(r)`` for the loop.
@@ -153,7 +174,7 @@ class InverseDynamicsController:
     def _check_views(*arrays: np.ndarray) -> None:
         # A step reads and writes these with ufuncs and slice copies: a wrong shape would
         # broadcast or fail deep inside the loop, a copy instead of a view would go stale.
-        for name, array in zip(("qpos", "qvel", "out"), arrays):
+        for name, array in zip(("qpos", "qvel", "out") if len(arrays) == 3 else ("generalized force",), arrays):
             if not isinstance(array, np.ndarray) or array.shape != (6,) or array.dtype != np.float64:
                 raise InvalidArgumentError(
                     f"{name} must be a float64 array of shape (6,) (a view of the plant's data), got {array!r}"

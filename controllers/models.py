@@ -3,7 +3,9 @@
 All are the arm scene (no tank, no fish: the controller knows only its arm), with contacts,
 joint limits and the fingers' coupling off.
 
-* ``exact``: the plant's own physics (water, current).
+* ``exact``: the plant's own physics (water, current). With a current field it has the wind
+  at the arm's base, and the law subtracts the field's local correction, the plant's own
+  (``InverseDynamicsController.know_force`` with ``bravo_sim.FieldForcing.known``).
 * ``nominal``: what a careful engineer would have: +10 g on every link (the thesis' error),
   drag coefficients off by a settable factor, and the current unknown (still water).
 * ``dry``: no water at all: a land-arm controller put under water.
@@ -46,6 +48,7 @@ def controller_model(
     mass_error: float = NOMINAL_MASS_ERROR,
     drag: str = DEFAULT_DRAG_MODEL,
     arm: str = DEFAULT_ARM,
+    current_field=None,
 ) -> mujoco.MjModel:
     """Build the controller's model.
 
@@ -57,17 +60,22 @@ def controller_model(
         mass_error: ``nominal``: mass added to each link [kg].
         drag: The plant's drag model (``bravo_sim.DRAG_MODELS``), which the controller shares.
         arm: The plant's arm (``bravo_sim.ARMS``), which the controller knows.
+        current_field: The plant's current field instead of ``current``; only ``exact``
+            knows it (its wind; the local part comes through ``know_force``).
 
     Raises:
         UnknownNameError: Unknown kind.
     """
     if kind not in CONTROLLER_MODELS:
         raise UnknownNameError("controller model", kind, CONTROLLER_MODELS)
+    if current_field is not None:
+        current = (0.0, 0.0, 0.0)
     if kind == "dry" or not water:
         return _one_step_consistent(bravo_sim.load_model(scene="arm", water=False, contacts=False, joint_limits=False, drag=drag, arm=arm))
     if kind == "exact":
         return _one_step_consistent(
-            bravo_sim.load_model(scene="arm", water=True, current=current, contacts=False, joint_limits=False, drag=drag, arm=arm)
+            bravo_sim.load_model(scene="arm", water=True, current=current, contacts=False, joint_limits=False, drag=drag, arm=arm,
+                                 current_field=current_field)
         )
     model = _one_step_consistent(bravo_sim.load_model(scene="arm", water=True, contacts=False, joint_limits=False, drag=drag, arm=arm))
     for name in LINK_BODIES:
@@ -78,3 +86,8 @@ def controller_model(
     mujoco.mj_setConst(model, data)
     assert np.all(model.body_mass >= 0)
     return model
+
+
+def knows_the_field(kind: str) -> bool:
+    """Whether the controller model ``kind`` knows a current field's local flow (only ``exact``)."""
+    return kind == "exact"

@@ -33,6 +33,11 @@ class Recording:
     torque), current. Derived (by :meth:`Recorder.finish`): q_ref, qd_ref, body_pos,
     body_quat, tcp_pos, tcp_quat, tcp_ref_pos, tcp_ref_quat, drag, buoyancy, added_mass,
     unintended_contact (deepest arm contact other than with the fish [m]).
+
+    With a current field (:class:`bravo_sim.FieldForcing`) ``current`` is the flow at the tcp,
+    and two more raw arrays hold what the plant was given: ``wind`` (MuJoCo's, the flow at
+    the arm's base) [m/s] and ``applied`` (the local correction, ``qfrc_applied``) [N m]; the
+    correction is part of ``drag``. Without one both are None and ``current`` is the wind.
     """
 
     time: np.ndarray
@@ -59,6 +64,8 @@ class Recording:
     jaw_qpos: int
     count: int = 0
     events: list[tuple[float, str]] = field(default_factory=list)
+    wind: np.ndarray | None = None
+    applied: np.ndarray | None = None
 
     @property
     def q(self) -> np.ndarray:
@@ -86,6 +93,8 @@ class Recording:
         arrays = {name: getattr(self, name)[:n] for name in (*_RAW, *_DERIVED, "tcp_ref_pos", "tcp_ref_quat")}
         return Recording(
             **arrays,
+            wind=None if self.wind is None else self.wind[:n],
+            applied=None if self.applied is None else self.applied[:n],
             arm_qpos=self.arm_qpos,
             arm_dof=self.arm_dof,
             arm_actuators=self.arm_actuators,
@@ -127,6 +136,7 @@ class TickReconstructor:
         # Flat, for mju_copy; views still (the arrays are contiguous).
         self._poses = (d.xpos.reshape(-1), d.xquat.reshape(-1), d.site_xpos[index.tcp_site], d.site_xmat[index.tcp_site])
         self._split = self.probe.bind(d)
+        self._applied, self._arm = d.qfrc_applied, index.dof_slice
 
     def __call__(self, rec: Recording, start: int = 0, stop: int | None = None) -> None:
         """Reconstruct ticks ``start`` to ``stop`` (default: all valid) of ``rec``: raw arrays
@@ -137,6 +147,9 @@ class TickReconstructor:
         unintended_pairs = self._unintended_pairs
         copy_, forward, mat2quat = mujoco.mju_copy, mujoco.mj_forward, mujoco.mju_mat2Quat
         rows = slice(start, rec.count if stop is None else stop)
+        if rec.applied is not None:
+            self._field_ticks(rec, rows)
+            return
         # zip walks the rows in C; indexing each array per tick would cost more than the copies.
         ticks = zip(
             rec.time[rows].tolist(), rec.qpos[rows], rec.qvel[rows], rec.ctrl[rows], rec.current[rows],
@@ -164,6 +177,39 @@ class TickReconstructor:
             rec.unintended_contact[k] = deepest
 
 
+    def _field_ticks(self, rec: Recording, rows: slice) -> None:
+        """The ticks of a run in a current field: the wind and the local correction as the
+        plant had them (its flow at the tcp stays as recorded); the correction joins the drag."""
+        m, d, split, (qpos, qvel, ctrl, wind), applied = self.model, self.data, self._split, self._state, self._applied
+        xpos, xquat, tcp_pos, tcp_mat = self._poses
+        copy_ = mujoco.mju_copy
+        for k in range(rows.start, rows.stop):
+            copy_(qpos, rec.qpos[k])
+            copy_(qvel, rec.qvel[k])
+            copy_(ctrl, rec.ctrl[k])
+            copy_(wind, rec.wind[k])
+            copy_(applied, rec.applied[k])
+            d.time = rec.time[k]
+            mujoco.mj_forward(m, d)
+            copy_(rec.body_pos[k].reshape(-1), xpos)
+            copy_(rec.body_quat[k].reshape(-1), xquat)
+            copy_(rec.tcp_pos[k], tcp_pos)
+            mujoco.mju_mat2Quat(rec.tcp_quat[k], tcp_mat)
+            split(rec.drag[k], rec.buoyancy[k], rec.added_mass[k])
+            rec.drag[k] += rec.applied[k][self._arm]
+            rec.unintended_contact[k] = self._deepest(d)
+
+    def _deepest(self, d: mujoco.MjData) -> float:
+        """The deepest unintended contact of the arm [m] (0: none)."""
+        deepest = 0.0
+        if d.ncon:
+            contact = d.contact
+            for pair, dist in zip(zip(contact.geom1.tolist(), contact.geom2.tolist()), contact.dist.tolist()):
+                if -dist > deepest and pair in self._unintended_pairs:
+                    deepest = -dist
+        return deepest
+
+
 class Recorder:
     """Records a running simulation.
 
@@ -172,9 +218,11 @@ class Recorder:
         index: Its :class:`ArmIndex`.
         ticks: Capacity.
         intended_contact_bodies: Body ids whose contacts with the arm are intended (the fish).
+        forcing: The plant's :class:`bravo_sim.FieldForcing`, if it is in a current field; its
+            first site must be the tcp (whose flow is recorded as ``current``).
     """
 
-    def __init__(self, model: mujoco.MjModel, index: ArmIndex, ticks: int, intended_contact_bodies=()):
+    def __init__(self, model: mujoco.MjModel, index: ArmIndex, ticks: int, intended_contact_bodies=(), forcing=None):
         self.model = model
         self.index = index
         z = np.zeros
@@ -206,6 +254,12 @@ class Recorder:
         rec = self.recording
         # Row views made once, so that recording a tick allocates nothing.
         self._rows = list(zip(rec.qpos, rec.qvel, rec.ctrl, rec.tau_cmd, rec.current))
+        self._current = model.opt.wind
+        if forcing is not None:
+            rec.wind, rec.applied = z((ticks, 3)), z((ticks, model.nv))
+            self._field_rows = list(zip(rec.wind, rec.applied))
+            self._current = forcing.site_flow[0]
+            self.record = self._record_in_field
 
     def record(self, data: mujoco.MjData, tau_cmd: np.ndarray) -> None:
         """Copy one tick (call just before ``mj_step``, with the controls already set)."""
@@ -220,6 +274,25 @@ class Recorder:
         mujoco.mju_copy(ctrl, data.ctrl)
         mujoco.mju_copy(tau, tau_cmd)
         mujoco.mju_copy(current, self.model.opt.wind)
+        rec.count = k + 1
+
+    def _record_in_field(self, data: mujoco.MjData, tau_cmd: np.ndarray) -> None:
+        """:meth:`record` in a current field: the tcp's flow as the current, the wind and the
+        local correction beside it."""
+        rec = self.recording
+        k = rec.count
+        if k >= len(rec.time):
+            return
+        rec.time[k] = data.time
+        qpos, qvel, ctrl, tau, current = self._rows[k]
+        wind, applied = self._field_rows[k]
+        mujoco.mju_copy(qpos, data.qpos)
+        mujoco.mju_copy(qvel, data.qvel)
+        mujoco.mju_copy(ctrl, data.ctrl)
+        mujoco.mju_copy(tau, tau_cmd)
+        mujoco.mju_copy(current, self._current)
+        mujoco.mju_copy(wind, self.model.opt.wind)
+        mujoco.mju_copy(applied, data.qfrc_applied)
         rec.count = k + 1
 
     def finish(

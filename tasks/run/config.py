@@ -13,7 +13,7 @@ from bravo_sim import InvalidArgumentError, UnknownNameError
 from bravo_sim.sensors import EncoderModel
 from bravo_sim.limits import TURBULENCE_TIME
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
-from bravo_sim.names import ARM_NAMES, DEFAULT_ARM, DEFAULT_DRAG_MODEL, DRAG_MODEL_NAMES
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DEFAULT_ARM, DEFAULT_CURRENT_FIELD, DEFAULT_DRAG_MODEL, DRAG_MODEL_NAMES
 
 
 def _flag(name: str, value) -> bool:
@@ -57,6 +57,12 @@ class RunConfig:
             and the controller model's.
         arm: One of :data:`bravo_sim.names.ARM_NAMES` (``bravo_sim.ARMS``), the plant's
             and the controller model's.
+        current_field: One of :data:`bravo_sim.names.CURRENT_FIELD_NAMES`: ``uniform`` (the
+            current above, MuJoCo's wind alone), ``ras`` (the tank's rotational flow with
+            |current| as the wall speed at mid-depth, rotating so that it passes the arm
+            along +y, or -y if the current's y is negative) or ``grid`` (from
+            ``field_file``; the current must be zero).
+        field_file: The grid field's CSV or NPZ file (``grid`` only).
     """
 
     water: bool = True
@@ -73,6 +79,8 @@ class RunConfig:
     encoder_resolution: float = 0.0
     drag_model: str = DEFAULT_DRAG_MODEL
     arm: str = DEFAULT_ARM
+    current_field: str = DEFAULT_CURRENT_FIELD
+    field_file: str | None = None
 
     def __post_init__(self):
         for name in ("water", "joint_limits", "contacts"):
@@ -104,6 +112,26 @@ class RunConfig:
             raise UnknownNameError("drag model", self.drag_model, DRAG_MODEL_NAMES)
         if self.arm not in ARM_NAMES:
             raise UnknownNameError("arm", self.arm, ARM_NAMES)
+        if self.current_field not in CURRENT_FIELD_NAMES:
+            raise UnknownNameError("current field", self.current_field, CURRENT_FIELD_NAMES)
+        if (self.current_field == "grid") != (self.field_file is not None):
+            raise InvalidArgumentError("a grid current field needs its file, and only a grid field takes one "
+                                       "(CLI: --current-field grid --field-file PATH)")
+        if self.current_field != "uniform" and not self.water:
+            raise InvalidArgumentError(f"a {self.current_field} current field needs water: drop --no-water or the field")
+        if self.current_field == "grid" and np.any(current != 0):
+            raise InvalidArgumentError("the grid current field takes its velocities from its file: no current (CLI: no --current)")
+
+    def field(self):
+        """The current field, or None for the uniform current (which takes today's path: the wind alone)."""
+        if self.current_field == "uniform":
+            return None
+        import bravo_sim
+
+        if self.current_field == "grid":
+            return bravo_sim.current_field("grid", path=self.field_file)
+        current = np.asarray(self.current, dtype=float)
+        return bravo_sim.current_field("ras", speed=float(np.linalg.norm(current)), clockwise=bool(current[1] < 0))
 
     @property
     def encoder(self) -> EncoderModel:

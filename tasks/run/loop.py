@@ -4,7 +4,7 @@ Every driver of the arm in a simulated tank steps through this one loop: a run
 (:mod:`bravo_sim.tasks.run.runner`), the water demo and the benchmarks' recording of a run's
 controls. Each step the controller computes the arm's torques from its feedforward row and
 ``mj_step`` advances the plant. Each tick (every ``every`` steps, and once more at the end)
-the turbulent current and the jaw command take their next values, the tick is recorded and
+the turbulent current, a current field's local forcing and the jaw command take their next values, the tick is recorded and
 the caller's hook is called; after each tick's steps MuJoCo's bad-state warnings and the
 commanded torque are read, and a blow-up stops the loop.
 
@@ -48,6 +48,9 @@ class Ticks:
             does not need them).
         jaw_view: The jaws' qpos, passed to ``set_jaw``.
         wind: The current [m/s] at each tick, ``ticks + 1`` rows (None: steady).
+        field: A current field's forcing, ``field(tick)`` at every tick and at the end
+            (:meth:`bravo_sim.FieldForcing.update`: the wind and each link's local flow), or
+            None (a uniform current: ``wind`` alone).
         record: Records a tick: ``record(data, commanded)`` (None: nothing is recorded).
         on_tick: The caller's hook (None: none).
     """
@@ -58,6 +61,7 @@ class Ticks:
     set_jaw: Callable[[np.ndarray], None] | None = None
     jaw_view: np.ndarray | None = None
     wind: Sequence[np.ndarray] | None = None
+    field: Callable[[int], None] | None = None
     record: Callable[[mujoco.MjData, np.ndarray], None] | None = None
     on_tick: Hook | None = None
 
@@ -118,7 +122,7 @@ class ClosedLoop:
         steps, every = len(rows) - 1, t.every
         n_ticks = steps // every
         step, copy, total, finite = mujoco.mj_step, mujoco.mju_copy, mujoco.mju_sum, math.isfinite
-        wind, winds = plant.opt.wind, t.wind
+        wind, winds, field = plant.opt.wind, t.wind, t.field
         jaw, jaw_actuator, set_jaw, jaw_view = t.jaw, t.jaw_actuator, t.set_jaw, t.jaw_view
         record, on_tick = t.record, t.on_tick
         bad_acc, bad_pos, bad_vel, bad_ctrl = (w for w, _ in self.bad_state)
@@ -129,6 +133,8 @@ class ClosedLoop:
             for tick in range(n_ticks):
                 if winds is not None:
                     copy(wind, winds[tick])
+                if field is not None:
+                    field(tick)
                 if jaw is not None:
                     data.ctrl[jaw_actuator] = jaw[tick]
                 if set_jaw is not None:
@@ -153,6 +159,8 @@ class ClosedLoop:
                 k = steps
                 if winds is not None:
                     copy(wind, winds[n_ticks])
+                if field is not None:
+                    field(n_ticks)
                 control(rows[k])
                 if record is not None:
                     record(data, commanded)
@@ -178,6 +186,8 @@ def reference_loop(plant: mujoco.MjModel, data: mujoco.MjData, control: Callable
         if tick is not None or end:
             if ticks.wind is not None:
                 mujoco.mju_copy(plant.opt.wind, ticks.wind[n_ticks if end and tick is None else tick])
+            if ticks.field is not None:
+                ticks.field(n_ticks if end and tick is None else tick)
             if tick is not None:
                 if ticks.jaw is not None:
                     data.ctrl[ticks.jaw_actuator] = ticks.jaw[tick]

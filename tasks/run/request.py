@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
 from bravo_sim.limits import TURBULENCE_TIME
-from bravo_sim.names import DEFAULT_ARM, DEFAULT_DRAG_MODEL
+from bravo_sim.names import DEFAULT_ARM, DEFAULT_CURRENT_FIELD, DEFAULT_DRAG_MODEL
 from bravo_sim.controllers.catalog import NOMINAL_DRAG_FACTOR
 from bravo_sim.tasks.scenarios.catalog import SCENARIOS
 
@@ -26,7 +26,8 @@ DEFAULT_DIRECTION = (0.0, 1.0, 0.0)
 
 DEFAULT_CONTROLLER = "idc"
 
-ADDED_LATER = {"fish": None, "patch": None, "drag_model": DEFAULT_DRAG_MODEL, "arm": DEFAULT_ARM}
+ADDED_LATER = {"fish": None, "patch": None, "drag_model": DEFAULT_DRAG_MODEL, "arm": DEFAULT_ARM,
+               "current_field": DEFAULT_CURRENT_FIELD, "field_file": None}
 """Fields added after the first sweeps, with the defaults that leave a run id as it was."""
 
 NOT_PARAMETERS = ("random_geometry",)
@@ -56,6 +57,9 @@ class RunRequest:
         patch: tank_cleaning's patch (angle [rad], height [m], radius [m], 0: the largest
             that fits); None: the default.
         arm: One of :data:`bravo_sim.names.ARM_NAMES`.
+        current_field: One of :data:`bravo_sim.names.CURRENT_FIELD_NAMES` (``ras``: the
+            current speed is its wall speed at mid-depth; ``grid``: from ``field_file``).
+        field_file: The grid field's file, None for the other kinds.
         random_geometry: The fish or patch was drawn from the seed; the same pose given
             explicitly is the same run, so this is not compared.
     """
@@ -76,6 +80,8 @@ class RunRequest:
     fish: tuple[float, float, float] | None = None
     patch: tuple[float, float, float] | None = None
     arm: str = DEFAULT_ARM
+    current_field: str = DEFAULT_CURRENT_FIELD
+    field_file: str | None = None
     random_geometry: bool = field(default=False, compare=False)
 
     @classmethod
@@ -98,6 +104,8 @@ class RunRequest:
         fish: tuple[float, float, float] | None = None,
         patch: tuple[float, float, float] | None = None,
         arm: str | None = None,
+        current_field: str | None = None,
+        field_file: str | None = None,
         random_geometry: bool = False,
     ) -> RunRequest:
         """A request with the scenario's defaults for what is not given (None).
@@ -105,7 +113,8 @@ class RunRequest:
         The one place the defaults are filled: the current speed and the controller model of
         the scenario (:class:`~bravo_sim.tasks.scenarios.catalog.ScenarioSettings`), the
         tank's flow direction, the nominal drag factor (nominal model only), the turbulence
-        time, the default arm and drag model. Without water there is no current, direction
+        time, the default arm, drag model and current field (a grid field's speed is 0: its
+        file holds the velocities). Without water there is no current, direction
         or turbulence; a fish applies to fish_pickup only, a patch to tank_cleaning only.
         Values are taken as given: the callers check them first (the CLI's flags, the grid).
         """
@@ -115,6 +124,9 @@ class RunRequest:
         speed = settings.current_speed if current is None else current
         direction = current_direction or DEFAULT_DIRECTION
         turbulence = turbulence or 0.0
+        kind = current_field or DEFAULT_CURRENT_FIELD
+        if kind == "grid" and current is None:
+            speed = 0.0  # the file's velocities are the field
         if not water:
             speed, direction, turbulence = 0.0, DEFAULT_DIRECTION, 0.0
         if model == "nominal":
@@ -138,6 +150,8 @@ class RunRequest:
             fish=fish if scenario == "fish_pickup" else None,
             patch=patch if scenario == "tank_cleaning" else None,
             arm=arm or DEFAULT_ARM,
+            current_field=kind,
+            field_file=None if field_file is None else str(field_file),
             random_geometry=random_geometry,
         )
 
@@ -168,6 +182,8 @@ class RunRequest:
             encoder_resolution=self.encoder_resolution,
             drag_model=self.drag_model,
             arm=self.arm,
+            current_field=self.current_field,
+            field_file=self.field_file,
         )
 
     @property

@@ -31,7 +31,7 @@ from bravo_sim.runtime.outputs import PendingFile
 from bravo_sim.recording.recording import Recorder, Recording
 from bravo_sim.water.turbulence import turbulent_current
 from bravo_sim.controllers.factory import make_controller
-from bravo_sim.controllers.models import controller_model
+from bravo_sim.controllers.models import controller_model, knows_the_field
 from bravo_sim.controllers.protocol import Controller
 from bravo_sim.tasks.run.metrics import WALL_CLOCK_KEYS, compute_metrics, json_safe
 from bravo_sim.tasks.run.config import LiveOptions, RunConfig  # noqa: F401 (re-exported: the runner's API)
@@ -105,9 +105,10 @@ def load_plant(config: RunConfig) -> tuple[mujoco.MjModel, mujoco.MjData, bravo_
     """The plant ``config`` asks for (its water, current, joint ranges, contacts, drag model and
     arm), its data at the ``stowed`` keyframe (not yet forwarded) and its :class:`~bravo_sim.ArmIndex`:
     what a run and a served session (:mod:`bravo_sim.tasks.serve`) both start from."""
+    field = config.field()
     plant = bravo_sim.load_model(
-        water=config.water, current=config.current, joint_limits=config.joint_limits, contacts=config.contacts,
-        drag=config.drag_model, arm=config.arm,
+        water=config.water, current=config.current if field is None else (0.0, 0.0, 0.0), joint_limits=config.joint_limits,
+        contacts=config.contacts, drag=config.drag_model, arm=config.arm, current_field=field,
     )
     data = mujoco.MjData(plant)
     index = bravo_sim.ArmIndex.of(plant)
@@ -115,17 +116,38 @@ def load_plant(config: RunConfig) -> tuple[mujoco.MjModel, mujoco.MjData, bravo_
     return plant, data, index
 
 
-def make_run_controller(config: RunConfig, plant: mujoco.MjModel, index: bravo_sim.ArmIndex) -> tuple[Controller, mujoco.MjModel, np.ndarray]:
+def make_run_controller(config: RunConfig, plant: mujoco.MjModel, index: bravo_sim.ArmIndex,
+                        forcing: bravo_sim.FieldForcing | None = None) -> tuple[Controller, mujoco.MjModel, np.ndarray]:
     """The controller ``config`` asks for, on its controller model, stepping at the plant's
-    timestep and saturating at the plant's motor limits.
+    timestep and saturating at the plant's motor limits. In a current field (``forcing``, the
+    plant's) the ``exact`` model knows its wind and its local correction.
 
     Returns:
         The controller, its model of the arm and the motor limits [N m] (6,).
     """
+    field = None if forcing is None else forcing.field
     ctrl_model = controller_model(config.controller_model, config.water, config.current, config.drag_factor, drag=config.drag_model,
-                                  arm=config.arm)
+                                  arm=config.arm, current_field=field)
     limits = plant.actuator_ctrlrange[index.actuators, 1].copy()
-    return make_controller(config.controller, ctrl_model, plant.opt.timestep, limits), ctrl_model, limits
+    controller = make_controller(config.controller, ctrl_model, plant.opt.timestep, limits)
+    if forcing is not None and knows_the_field(config.controller_model):
+        controller.know_force(forcing.known[index.dof_slice])
+    return controller, ctrl_model, limits
+
+
+def field_forcing(config: RunConfig, plant: mujoco.MjModel, data: mujoco.MjData, index: bravo_sim.ArmIndex,
+                  ticks: int, rng: np.random.Generator) -> bravo_sim.FieldForcing | None:
+    """The plant's current-field forcing for ``ticks + 1`` ticks (its turbulence drawn from
+    ``rng``), the tcp its first site; None for the uniform current."""
+    field = config.field()
+    if field is None:
+        return None
+    from bravo_sim.flow.forcing import relative_fluctuation
+
+    fluctuation = None
+    if config.turbulence > 0:
+        fluctuation = relative_fluctuation(config.turbulence, config.turbulence_time, LOG_EVERY * plant.opt.timestep, ticks + 1, rng)
+    return bravo_sim.FieldForcing(plant, data, field, fluctuation, sites=(index.tcp_site,))
 
 
 def _plant_at_start(plan: Plan, config: RunConfig) -> tuple[mujoco.MjModel, mujoco.MjData, bravo_sim.ArmIndex]:
@@ -144,25 +166,31 @@ def _prepare(plan: Plan, config: RunConfig, on_tick, live: LiveOptions | None) -
     encoder noise, the recorder and the loop over them (and the live view, if asked)."""
     plant, data, index = _plant_at_start(plan, config)
     dt = plant.opt.timestep
-    controller, ctrl_model, limits = make_run_controller(config, plant, index)
-    holding, holding_joint = holding_torque_ratio(plant, plan.start, limits)
+    traj = plan.trajectory
+    steps = len(traj.q) - 1
+    ticks = steps // LOG_EVERY
+    turbulence_rng, encoder_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(2))
+    forcing = field_forcing(config, plant, data, index, ticks, turbulence_rng)
+    if forcing is not None:
+        forcing.update(0)  # the start pose's local flow, for the holding check
+    controller, ctrl_model, limits = make_run_controller(config, plant, index, forcing)
+    applied = None if forcing is None else forcing.generalized[index.dof]
+    holding, holding_joint = holding_torque_ratio(plant, plan.start, limits, applied)
     if holding > 1.0:
         logger.warning(
             "the current needs %s joint%d's torque limit (%.1f N m) to hold the start pose: the arm cannot hold it",
             f"{holding:.3g} x" if math.isfinite(holding) else "beyond any multiple of", holding_joint + 1, limits[holding_joint],
         )
-    traj = plan.trajectory
-    steps = len(traj.q) - 1
-    ticks = steps // LOG_EVERY
     jaw = plan.jaw_command_at(traj.times)
     feedforward = controller.feedforward(traj.q, traj.qd, traj.qdd)
-    turbulence_rng, encoder_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(config.seed).spawn(2))
-    tick_current = turbulent_current(
-        np.asarray(config.current, dtype=float), config.turbulence, config.turbulence_time, LOG_EVERY * dt, ticks + 1, turbulence_rng
-    )
-    turbulent = config.turbulence > 0 and np.any(tick_current != tick_current[0])
+    turbulent = False
+    if forcing is None:
+        tick_current = turbulent_current(
+            np.asarray(config.current, dtype=float), config.turbulence, config.turbulence_time, LOG_EVERY * dt, ticks + 1, turbulence_rng
+        )
+        turbulent = config.turbulence > 0 and np.any(tick_current != tick_current[0])
     fish = plant.body(FISH_BODY).id
-    recorder = Recorder(plant, index, ticks + 2, intended_contact_bodies=(fish,))
+    recorder = Recorder(plant, index, ticks + 2, intended_contact_bodies=(fish,), forcing=forcing)
     recorder.recording.events.extend(plan_events(plan))
     fish_start = data.xpos[fish].copy()
     view = start_live(live, plant, index, fish) if live is not None else None
@@ -173,7 +201,8 @@ def _prepare(plan: Plan, config: RunConfig, on_tick, live: LiveOptions | None) -
     tick_jaw = jaw[: ticks * LOG_EVERY : LOG_EVERY]  # jaw commands take effect on the 50 Hz ticks
     loop = ClosedLoop(plant, data, control, feedforward, controller.commanded_torque, Ticks(
         LOG_EVERY, jaw=tick_jaw, jaw_actuator=index.jaw_actuator, set_jaw=controller.set_jaw, jaw_view=views.jaw,
-        wind=list(tick_current) if turbulent else None, record=recorder.record, on_tick=on_tick,
+        wind=list(tick_current) if turbulent else None, field=None if forcing is None else forcing.update,
+        record=recorder.record, on_tick=on_tick,
     ))
     return _Setup(plant, data, ctrl_model, limits, holding, recorder, fish, fish_start, loop, view)
 

@@ -16,14 +16,18 @@ from bravo_sim.tasks.run.config import RunConfig
 from bravo_sim.tasks.run.loop import LOG_EVERY, LoopEnd
 
 
-def holding_torque_ratio(model: mujoco.MjModel, q: np.ndarray, limits: np.ndarray) -> tuple[float, int]:
+def holding_torque_ratio(model: mujoco.MjModel, q: np.ndarray, limits: np.ndarray,
+                         applied: np.ndarray | None = None) -> tuple[float, int]:
     """Largest |torque| / limit needed to hold the arm still at ``q`` in ``model``'s water
-    and current (gravity, buoyancy, the current's drag), and the joint index needing it."""
+    and current (gravity, buoyancy, the current's drag), and the joint index needing it;
+    ``applied`` [N m] (6,) is a further force on the arm's joints (a current field's local
+    correction at ``q``)."""
     data = mujoco.MjData(model)
     index = bravo_sim.ArmIndex.of(model)
     data.qpos[index.qpos] = q
     mujoco.mj_inverse(model, data)
-    ratio = np.abs(data.qfrc_inverse[index.dof]) / limits
+    needed = data.qfrc_inverse[index.dof] if applied is None else data.qfrc_inverse[index.dof] - applied
+    ratio = np.abs(needed) / limits
     if not np.all(np.isfinite(ratio)):
         return math.inf, int(np.argmax(~np.isfinite(ratio)))
     return float(ratio.max()), int(np.argmax(ratio))
