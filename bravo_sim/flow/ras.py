@@ -163,7 +163,7 @@ class RasField(TankGeometry):
                 np_.multiply(planar, planar, horizontal)
                 np_.add.reduce(horizontal, 1, out=r2)
                 np_.less(r2, a * a, mask)
-                np_.maximum(r2, tiny, r2)
+                np_.maximum(r2, tiny, out=r2)
                 np_.divide(s * radius * log_scale, r2, lam)  # free vortex: S R / r^2
                 np_.copyto(lam, core * log_scale, where=mask)  # the core: solid body
                 np_.multiply(lam, g, lam)

@@ -17,7 +17,7 @@ fluid forces against it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -70,7 +70,7 @@ def _joint_axes(frames: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
 def strip_drag_generalized_forces(
     q: Sequence[float],
     qd: Sequence[float],
-    current: Sequence[float],
+    current: Sequence[float] | Callable[[np.ndarray], np.ndarray],
     n_strips: int = DEFAULT_STRIPS,
     base_pose: np.ndarray | None = None,
     cylinders: Sequence[LinkCylinder] | None = None,
@@ -84,7 +84,9 @@ def strip_drag_generalized_forces(
     Args:
         q: Joint angles [rad].
         qd: Joint velocities [rad/s].
-        current: Water velocity in the world frame [m/s].
+        current: Water velocity in the world frame [m/s], or a function of the strips' world
+            points (N, 3) [m] giving the water's velocity at each (N, 3) [m/s] (a current
+            field's ``velocity``): then each strip sees the flow at its own centre.
         n_strips: Strips per link.
         base_pose: 4x4 pose of DH frame 0 in the world; identity if None.
         cylinders: The seven moving cylinders (links 1..6, jaws), in table order; None: the
@@ -100,7 +102,8 @@ def strip_drag_generalized_forces(
     if n_strips < 1:
         raise ValueError(f"n_strips must be >= 1, got {n_strips}")
     qd = np.asarray(qd, float)
-    current = np.asarray(current, float)
+    flow_at = current if callable(current) else None
+    current = None if callable(current) else np.asarray(current, float)
     base = np.eye(4) if base_pose is None else np.asarray(base_pose, float)
     frames = [base @ f for f in entry_frames(q, arm)]
     if cylinders is None:
@@ -123,7 +126,7 @@ def strip_drag_generalized_forces(
         lever = points[:, None, :] - origins[None, :moved_by, :]
         columns = np.cross(axes[None, :moved_by, :], lever)  # (strips, joints, 3)
         velocity = np.einsum("sjk,j->sk", columns, qd[:moved_by])
-        relative = velocity - current
+        relative = velocity - (flow_at(points) if flow_at is not None else current)
         normal = relative - np.outer(relative @ axis, axis)
         speed_normal = np.linalg.norm(normal, axis=1)
         forces = -0.5 * density * drag_coefficient * cyl.diameter * strip_length * speed_normal[:, None] * normal
