@@ -175,25 +175,25 @@ class FieldForcing:
         (m, d, take, gather, mean, local, rel, e, wind, group_calls, member, world_vel, group_vel,
          rot, probe_velocity, wrench, diff, world, flat_world, total, group_wrench, applied) = self._hot
         for source, ids, out, frames, frame_out in gather:
-            take(source, ids, 0, out)
-            take(frames, ids, 0, frame_out)
+            take(source, ids, 0, out, "clip")  # not "raise": it buffers the output
+            take(frames, ids, 0, frame_out, "clip")
         self._evaluate()
         if self.fluctuation is None:
             local = mean
         else:
-            take(mean, self._flow_rows, 0, self._flow[2:])  # the mean field's, for the controller
+            take(mean, self._flow_rows, 0, self._flow[2:], "clip")  # the mean field's, for the controller
             np.multiply(mean, mean, local)
             np.add.reduce(local, 1, out=self._speed)
             np.sqrt(self._speed, self._speed)
             np.multiply(self._speed[:, None], self.fluctuation[tick], local)
             np.add(local, mean, local)  # U + |U| n
         np.copyto(self.site_flow, local[e:-1])
-        take(local, self._flow_rows, 0, self._flow[: len(self._flow_rows)])  # (local, reference) at each element
+        take(local, self._flow_rows, 0, self._flow[: len(self._flow_rows)], "clip")  # (local, reference) at each element
         mujoco.mju_copy(wind, local[-1])
         velocity = mujoco.mj_objectVelocity
         for kind, ident, out, _, _, _, _ in group_calls:
             velocity(m, d, kind, ident, out, 0)
-        take(group_vel, member, 0, world_vel)
+        take(group_vel, member, 0, world_vel, "clip")
         np.subtract(world_vel[:, 3:], self._flow, rel[:, :, 0])  # v - u
         np.copyto(rel[:, :, 1], world_vel[:, :3])  # w
         np.matmul(rel, rot, out=probe_velocity)  # into the elements' frames: R^T x as rows x R
