@@ -239,11 +239,25 @@ def test_arm_is_a_grid_key_and_keeps_the_2020_run_ids():
     assert [s.arm for s in specs] == ["bravo7_2020", "bravo7_mk2"]
     assert specs[0].plan_key != specs[1].plan_key and specs[0].run_id != specs[1].run_id
     # The default arm leaves the id as it was before the key existed.
-    later = ("arm", "fish", "patch", "drag_model", "random_geometry")
+    later = ("arm", "fish", "patch", "drag_model", "random_geometry", "current_field", "field_file")
     fields = {k: v for k, v in asdict(specs[0]).items() if k not in later}
     assert specs[0].run_id == hashlib.sha256(json_.dumps(fields, sort_keys=True, separators=(",", ":")).encode()).hexdigest()[:16]
     with pytest.raises(UnknownNameError, match="valid: bravo7_2020, bravo7_mk2, bravo7_mk2_ft"):
         expand({"scenario": "fish_pickup", "arm": "bravo5"})
+
+
+def test_current_field_is_a_grid_key_and_keeps_the_uniform_run_ids():
+    before = expand({"scenario": ["fish_pickup", "tank_cleaning"], "current": [0.1, 0.3]})
+    specs = expand({"scenario": ["fish_pickup", "tank_cleaning"], "current": [0.1, 0.3], "current_field": ["uniform", "ras"]})
+    assert [s.run_id for s in specs if s.current_field == "uniform"] == [s.run_id for s in before]
+    assert len({s.run_id for s in specs}) == 8
+    grid = expand({"scenario": "fish_pickup", "current_field": "grid", "field_file": "flow.npz", "current": [0.1, 0.3]})
+    assert len(grid) == 1 and grid[0].current == 0.0 and grid[0].field_file == "flow.npz"
+    assert expand({"scenario": "fish_pickup", "field_file": "flow.npz"})[0].field_file is None
+    with pytest.raises(GridError, match="needs field_file"):
+        expand({"scenario": "fish_pickup", "current_field": "grid"})
+    with pytest.raises(UnknownNameError, match="unknown current field 'river'; valid: uniform, ras, grid"):
+        expand({"scenario": "fish_pickup", "current_field": "river"})
 
 
 def test_a_plan_out_of_an_arm_s_reach_is_each_run_s_error():

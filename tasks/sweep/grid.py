@@ -11,6 +11,7 @@ may add explicit runs (any keys; the rest take the defaults)::
     seed = [0, 1, 2]
     fish = [[0.42, 0.0, 1.5708], [0.35, 0.2, 0.3]]       # fish_pickup: x [m], y [m], yaw [rad]
     patch = [[0.0, 0.0, 0.2]]                            # tank_cleaning: angle [rad], height [m], radius [m] (0: largest)
+    current_field = ["uniform", "ras"]                   # ras: the tank's flow, current = its wall speed
 
     [[runs]]
     scenario = "thesis_pickup"
@@ -18,7 +19,8 @@ may add explicit runs (any keys; the rest take the defaults)::
 
 Combinations that do not apply collapse into one run (a drag factor without the nominal
 model; a current, direction or turbulence without water; a direction or turbulence at
-zero current, which keep the grid's first; seeds when nothing draws from them: no
+zero current, which keep the grid's first; a field file but for the grid field, and a
+current with it; seeds when nothing draws from them: no
 turbulence in a current, no encoder noise, no random fish or patch), so the grid holds no
 duplicates. A run that is left keeps its id.
 """
@@ -37,13 +39,14 @@ from pathlib import Path
 from bravo_sim import limits
 from bravo_sim.errors import InvalidArgumentError, UnknownNameError
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS
-from bravo_sim.names import ARM_NAMES, DRAG_MODEL_NAMES
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DRAG_MODEL_NAMES
 from bravo_sim.tasks.run.request import DEFAULT_DIRECTION, RunRequest
 from bravo_sim.tasks.scenarios.catalog import SCENARIOS
 
 GRID_KEYS = (
     "scenario", "water", "current", "current_direction", "controller", "controller_model", "drag_factor",
     "turbulence", "turbulence_time", "encoder_noise", "encoder_resolution", "seed", "drag_model", "fish", "patch", "arm",
+    "current_field", "field_file",
 )
 """Keys a grid may vary; ``runs`` adds explicit runs."""
 
@@ -182,6 +185,13 @@ def _axes(entry: dict, where: str) -> dict[str, list]:
             axes[key] = [_choice(key, v, DRAG_MODEL_NAMES) for v in _as_list(key, raw)]
         elif key == "arm":
             axes[key] = [_choice(key, v, ARM_NAMES) for v in _as_list(key, raw)]
+        elif key == "current_field":
+            axes[key] = [_choice(key, v, CURRENT_FIELD_NAMES) for v in _as_list(key, raw)]
+        elif key == "field_file":
+            values = _as_list(key, raw)
+            if any(not isinstance(v, str) or not v for v in values):
+                raise GridError(f"field_file must be paths of CSV or NPZ files (strings), got {_shown(raw)}")
+            axes[key] = values
         elif key == "seed":
             values = _as_list(key, raw)
             if any(isinstance(v, bool) or not isinstance(v, int) or v < 0 for v in values):
@@ -203,6 +213,12 @@ def _spec(values: dict, first: dict) -> RunRequest:
     (``first``: each key's first value, which a collapsed key keeps where it has no default
     of its own, so that the run left keeps the id it had)."""
     request = RunRequest.resolve(values["scenario"], **{k: v for k, v in values.items() if k != "scenario"})
+    if request.current_field != "grid" and request.field_file is not None:
+        request = replace(request, field_file=None)  # a file is the grid field's only
+    elif request.current_field == "grid":
+        if request.field_file is None:
+            raise GridError("current_field \"grid\" needs field_file, a CSV or NPZ file of points and velocities")
+        request = replace(request, current=0.0)  # the file's velocities are the field
     if request.water and request.current == 0.0:
         # Still water has no direction and no fluctuation (its sigma is I |U|).
         direction = first["current_direction"] or DEFAULT_DIRECTION
