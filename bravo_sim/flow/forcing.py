@@ -157,13 +157,13 @@ class FieldForcing:
         self._pairs = ((0, 1),) if flows == 2 else ((0, 1), (2, 3))
         gather = []
         if g:
-            gather.append((d.geom_xpos, self.geoms, self._points[:g], d.geom_xmat, self._rot[:g].reshape(g, 9)))
+            gather += [(d.geom_xpos.take, self.geoms, self._points[:g]), (d.geom_xmat.take, self.geoms, self._rot[:g].reshape(g, 9))]
         if e > g:
-            gather.append((d.xipos, self.bodies, self._points[g:e], d.ximat, self._rot[g:].reshape(e - g, 9)))
+            gather += [(d.xipos.take, self.bodies, self._points[g:e]), (d.ximat.take, self.bodies, self._rot[g:].reshape(e - g, 9))]
         if s:
-            gather.append((d.site_xpos, self.sites, self._points[e:-1], d.site_xmat, np.zeros((s, 9))))
+            gather.append((d.site_xpos.take, self.sites, self._points[e:-1]))
         # Everything the tick touches, fetched once (each MjData attribute access builds an array).
-        self._hot = (m, d, np.take, gather, self._mean, self._local, self._rel, e, m.opt.wind, self._group_calls,
+        self._hot = (m, d, gather, self._mean, self._local, self._rel, e, m.opt.wind, self._group_calls,
                      self._member, self._world_vel, self._group_vel, self._rot, self._probe_velocity,
                      self.probe.wrench.reshape(flows, e, 2, 3), self._diff, self._world, self._world.reshape(e, 6),
                      self._sum, self._group_wrench, d.qfrc_applied)
@@ -172,28 +172,27 @@ class FieldForcing:
         """Set the wind and the correction for tick ``tick`` (its row of the fluctuation), from
         the data's kinematics as they are (after ``mj_forward``, or after ``mj_step``: the
         state that step started from). Allocates no array (but in the grid field's scipy call)."""
-        (m, d, take, gather, mean, local, rel, e, wind, group_calls, member, world_vel, group_vel,
+        (m, d, gather, mean, local, rel, e, wind, group_calls, member, world_vel, group_vel,
          rot, probe_velocity, wrench, diff, world, flat_world, total, group_wrench, applied) = self._hot
-        for source, ids, out, frames, frame_out in gather:
-            take(source, ids, 0, out, "clip")  # not "raise": it buffers the output
-            take(frames, ids, 0, frame_out, "clip")
+        for take, ids, out in gather:  # bound ndarray.take, mode "clip": "raise" would buffer the output
+            take(ids, 0, out, "clip")
         self._evaluate()
         if self.fluctuation is None:
             local = mean
         else:
-            take(mean, self._flow_rows, 0, self._flow[2:], "clip")  # the mean field's, for the controller
+            mean.take(self._flow_rows, 0, self._flow[2:], "clip")  # the mean field's, for the controller
             np.multiply(mean, mean, local)
             np.add.reduce(local, 1, out=self._speed)
             np.sqrt(self._speed, self._speed)
             np.multiply(self._speed[:, None], self.fluctuation[tick], local)
             np.add(local, mean, local)  # U + |U| n
         np.copyto(self.site_flow, local[e:-1])
-        take(local, self._flow_rows, 0, self._flow[: len(self._flow_rows)], "clip")  # (local, reference) at each element
+        local.take(self._flow_rows, 0, self._flow[: len(self._flow_rows)], "clip")  # (local, reference) at each element
         mujoco.mju_copy(wind, local[-1])
         velocity = mujoco.mj_objectVelocity
         for kind, ident, out, _, _, _, _ in group_calls:
             velocity(m, d, kind, ident, out, 0)
-        take(group_vel, member, 0, world_vel, "clip")
+        group_vel.take(member, 0, world_vel, "clip")
         np.subtract(world_vel[:, 3:], self._flow, rel[:, :, 0])  # v - u
         np.copyto(rel[:, :, 1], world_vel[:, :3])  # w
         np.matmul(rel, rot, out=probe_velocity)  # into the elements' frames: R^T x as rows x R

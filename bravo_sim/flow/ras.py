@@ -146,14 +146,15 @@ class RasField(TankGeometry):
         h, g, eta, work, lam, r2 = (np.zeros(n) for _ in range(6))
         mask = np.zeros(n, bool)
         turn = np.array([[0.0, 1.0], [-1.0, 0.0]])  # (dx, dy) @ turn = (-dy, dx): the azimuthal direction times r
-        planar, ux_uy, uz = rel[:, :2], out[:, :2], out[:, 2]
+        planar, z, ux_uy, uz = rel[:, :2], rel[:, 2], out[:, :2], out[:, 2]
         core = None if a is None else s * radius / (a * a)
         tiny = (1e-9 * radius) ** 2
         np_ = np
 
         def evaluate() -> None:
             np_.subtract(points, origin, rel)  # (dx, dy, h)
-            np_.clip(rel[:, 2], 0.0, delta, h)  # the layer's laws hold below delta; above it they are constant
+            np_.maximum(z, 0.0, out=h)
+            np_.minimum(h, delta, out=h)  # the layer's laws hold below delta; above it they are constant
             np_.multiply(h, 1.0 / z0, g)
             np_.log1p(g, g)  # g(h) ln(1 + delta / z0)
             # lam = u_theta / r, the angular velocity: no singularity on the axis
@@ -175,12 +176,11 @@ class RasField(TankGeometry):
             np_.multiply(horizontal, lam[:, None], ux_uy)
             np_.multiply(planar, work[:, None], horizontal)
             np_.add(ux_uy, horizontal, ux_uy)
-            # u_z = 2 inflow P(h), P = 4 delta eta^2 (1/2 - eta / 3)
-            np_.multiply(eta, -1.0 / 3.0, work)
-            np_.add(work, 0.5, work)
-            np_.multiply(eta, eta, g)
-            np_.multiply(work, g, work)
-            np_.multiply(work, 8.0 * delta * inflow, uz)
+            # u_z = 2 inflow P(h), P = 4 delta eta^2 (1/2 - eta / 3) = (2 delta / 3) eta^2 (3 - 2 eta)
+            np_.multiply(eta, -2.0 * 4.0 * delta * inflow / 3.0, work)
+            np_.add(work, 4.0 * delta * inflow, work)
+            np_.multiply(work, eta, work)
+            np_.multiply(work, eta, uz)
 
         return evaluate
 

@@ -91,9 +91,17 @@ def fixed_bodies(model: mujoco.MjModel) -> np.ndarray:
     return np.flatnonzero((model.body_jntnum == 0) & (model.body_mocapid < 0) & (np.arange(model.nbody) > 0))
 
 
-def scene_update(model: mujoco.MjModel, time: float = 0.0) -> SceneUpdate:
-    """Entities drawing every visible geom, frame-locked to its body."""
+def scene_update(model: mujoco.MjModel, time: float = 0.0, field=None) -> SceneUpdate:
+    """Entities drawing every visible geom, frame-locked to its body, and a current ``field``'s
+    arrows (entity ``current_field``, world frame; :mod:`bravo_sim.recording.field_scene`) if given."""
     update = SceneUpdate()
+    if field is not None:
+        from bravo_sim.recording.field_scene import fill_field_entity
+
+        arrows = update.entities.add()
+        arrows.timestamp.CopyFrom(_stamp(time_ns(time)))
+        arrows.id = "current_field"
+        fill_field_entity(arrows, field, WORLD_FRAME)
     entities: dict[int, SceneEntity] = {}
     for geom in range(model.ngeom):
         if model.geom_group[geom] not in DRAWN_GEOM_GROUPS or model.geom_rgba[geom, 3] == 0:
@@ -179,10 +187,11 @@ class TickEncoder:
         self._hydro = JsonTemplate((("drag", 6), ("buoyancy", 6), ("added_mass", 6)))
         self._current = JsonTemplate((("velocity", 3), ("speed", None)))
 
-    def once(self, time: float) -> list[tuple[str, bytes]]:
-        """(topic, payload) of the messages sent once, at ``time`` [s]: the scene, static frames."""
+    def once(self, time: float, field=None) -> list[tuple[str, bytes]]:
+        """(topic, payload) of the messages sent once, at ``time`` [s]: the scene (with a
+        current ``field``'s arrows, if given), static frames."""
         return [
-            ("/scene", scene_update(self.model, time).SerializeToString()),
+            ("/scene", scene_update(self.model, time, field).SerializeToString()),
             ("/tf_static", static_transforms(self.model, time).SerializeToString()),
         ]
 

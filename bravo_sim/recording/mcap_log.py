@@ -119,6 +119,7 @@ def _write_stream(
     metrics: dict | None = None,
     metadata: dict[str, str] | None = None,
     topics: Mapping[str, Sequence[tuple[float, bytes]]] | None = None,
+    field=None,
 ) -> None:
     """Write the log to an open, seekable binary stream (all of the encoding; no file handling).
 
@@ -153,7 +154,7 @@ def _write_stream(
         early = bisect.bisect_left(events, start_ns, key=lambda e: e[0])  # before the first tick: before the scene too
         for t, log, payload in events[:early]:
             log(payload, t)
-        for topic, payload in encoder.once(start):
+        for topic, payload in encoder.once(start, field):
             channels[topic].log(payload, log_time=start_ns)
         first = 0
         for t, log, payload in events[early:]:
@@ -195,6 +196,7 @@ def write_log(
     metrics: dict | None = None,
     metadata: dict[str, str] | None = None,
     topics: Mapping[str, Sequence[tuple[float, bytes]]] | None = None,
+    field=None,
 ) -> Path:
     """Write ``recording`` to an MCAP file at ``path`` (parent folders are created).
 
@@ -206,6 +208,7 @@ def write_log(
         topics: JSON topics beyond the run's (a served session's ``/protocol``): topic ->
             (time [s], JSON payload) messages, written in log-time order with the events
             (None: none; a run's log is the same bytes either way).
+        field: The current field the run was in, if not uniform: its arrows join ``/scene``.
 
     Returns:
         The path written.
@@ -221,7 +224,7 @@ def write_log(
         with interrupts.deferred(), pending.open() as stream:
             guarded = _GuardedStream(stream)
             with _quiet_after_failure(guarded):
-                _write_stream(guarded, model, recording, metrics, metadata, topics)
+                _write_stream(guarded, model, recording, metrics, metadata, topics, field)
             stream.flush()
             os.fsync(stream.fileno())
         return pending.publish()

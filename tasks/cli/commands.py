@@ -8,7 +8,7 @@ import json
 import sys
 
 from bravo_sim.errors import DivergenceError, InvalidArgumentError
-from bravo_sim.names import ARM_NAMES, DEFAULT_ARM
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DEFAULT_ARM, DEFAULT_CURRENT_FIELD
 from bravo_sim.tasks.cli.exit_codes import EXIT_DIVERGED, EXIT_OK
 from bravo_sim.tasks.cli.validators import ARM_HELP, finite_float, path
 from bravo_sim.tasks.scenarios.catalog import SCENARIOS
@@ -100,8 +100,25 @@ def water(args: argparse.Namespace) -> int:
 
     route_to_logging()
 
+    from bravo_sim.tasks.cli.run import check_field_arguments
+
+    args.no_water = False
+    check_field_arguments(args)
+    import bravo_sim
+
+    field = None
+    if args.current_field != "uniform":
+        field = (bravo_sim.current_field("grid", path=args.field_file) if args.current_field == "grid"
+                 else bravo_sim.current_field("ras", speed=args.current))
+    if args.plots:
+        from bravo_sim.runtime.outputs import check_output_directory
+        from bravo_sim.tasks.outputs.field_plot import write_field_plot
+
+        directory = check_output_directory(args.plots, "plots", create=True)
+        shown = field if field is not None else bravo_sim.current_field("uniform", speed=args.current, direction=args.current_direction)
+        print(f"  plot              {write_field_plot(shown, directory / 'current_field.png')}")
     try:
-        report = run_water_demo(args.current, args.current_direction, args.duration, arm=args.arm)
+        report = run_water_demo(args.current, args.current_direction, args.duration, arm=args.arm, field=field)
     except DivergenceError as exc:
         print(f"bravo-sim: diverged: {exc}", file=sys.stderr)
         if args.json:
@@ -121,6 +138,11 @@ def add_water_parser(sub) -> None:
         "--current-direction", type=finite_float, nargs=3, default=(0.0, 1.0, 0.0), metavar=("X", "Y", "Z"),
         help="current direction in the world frame (default 0 1 0, the tank's flow past the arm)",
     )
+    water.add_argument("--current-field", choices=CURRENT_FIELD_NAMES, default=DEFAULT_CURRENT_FIELD,
+                       help="uniform (default), ras (the tank's rotational flow, --current its wall speed), grid (--field-file)")
+    water.add_argument("--field-file", type=path, default=None, metavar="PATH", help="the grid field's CSV or NPZ file")
+    water.add_argument("--plots", type=path, default=None, metavar="DIR",
+                       help="write current_field.png (the field's speed against radius and height) to DIR")
     water.add_argument("--duration", type=finite_float, default=5.0, help="simulated time [s] (default 5)")
     water.add_argument("--arm", choices=ARM_NAMES, default=DEFAULT_ARM, help=ARM_HELP)
     water.add_argument("--json", action="store_true", help="print one JSON object on the last line")

@@ -10,10 +10,11 @@ import argparse
 import json
 import os
 import sys
+from pathlib import Path
 
 from bravo_sim import limits
 from bravo_sim.errors import DivergenceError, InvalidArgumentError, OutputWriteError
-from bravo_sim.names import ARM_NAMES, DEFAULT_ARM, DEFAULT_DRAG_MODEL, DRAG_MODEL_NAMES
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DEFAULT_ARM, DEFAULT_CURRENT_FIELD, DEFAULT_DRAG_MODEL, DRAG_MODEL_NAMES
 from bravo_sim.runtime import interrupts
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS, NOMINAL_DRAG_FACTOR
 from bravo_sim.tasks.cli.exit_codes import EXIT_DIVERGED, EXIT_FAILED, EXIT_OK, EXIT_OUTPUT
@@ -30,6 +31,11 @@ def add_parser(sub) -> None:
                      help="mean current speed [m/s] (default: 0.3 for the case studies, 1.0 for the thesis replays)")
     run.add_argument("--current-direction", type=finite_float, nargs=3, default=(0.0, 1.0, 0.0), metavar=("X", "Y", "Z"),
                      help="current direction in the world frame (default 0 1 0)")
+    run.add_argument("--current-field", choices=CURRENT_FIELD_NAMES, default=DEFAULT_CURRENT_FIELD,
+                     help="uniform: the current everywhere (default); ras: the tank's rotational flow, --current its wall speed "
+                          "at mid-depth; grid: a measured or computed field from --field-file")
+    run.add_argument("--field-file", type=path, default=None, metavar="PATH",
+                     help="the grid field's CSV (columns x,y,z,u,v,w) or NPZ (points, velocities) file [m, m/s]")
     run.add_argument("--no-water", action="store_true", help="no water effects at all (the thesis' comparison)")
     run.add_argument("--controller", choices=CONTROLLERS, default="idc",
                      help="idc: inverse dynamics; robust: with a disturbance observer (default idc)")
@@ -92,6 +98,7 @@ def check_arguments(args: argparse.Namespace) -> None:
             raise InvalidArgumentError("--turbulence needs water: drop --no-water or the turbulence")
     if args.current is not None and args.current < 0:
         raise InvalidArgumentError(f"current speed must be a finite number >= 0 m/s, got {args.current!r}")
+    check_field_arguments(args)
     if not any(args.current_direction):
         raise InvalidArgumentError(f"current direction must be a non-zero vector, got {list(args.current_direction)!r}")
     if (args.fish is not None or args.random_fish) and args.scenario != "fish_pickup":
@@ -104,6 +111,19 @@ def check_arguments(args: argparse.Namespace) -> None:
         raise InvalidArgumentError("--speed paces the live view: add --live")
     if args.live:
         check_live_port(args.port)
+
+
+def check_field_arguments(args: argparse.Namespace) -> None:
+    """``--current-field`` with its companions, as ``run`` and ``water`` take them."""
+    kind, no_water = args.current_field, getattr(args, "no_water", False)
+    if (kind == "grid") != (args.field_file is not None):
+        raise InvalidArgumentError("--current-field grid takes its velocities from --field-file PATH, and only it takes one")
+    if kind != "uniform" and no_water:
+        raise InvalidArgumentError(f"--current-field {kind} needs water: drop --no-water or the field")
+    if kind == "grid" and args.current not in (None, 0.0):
+        raise InvalidArgumentError("--current-field grid takes its velocities from its file: drop --current")
+    if kind == "grid" and not os.path.isfile(args.field_file):
+        raise InvalidArgumentError(f"--field-file {args.field_file}: no such file")
 
 
 def check_live_port(port: int) -> None:
@@ -156,6 +176,7 @@ def _simulate(args: argparse.Namespace, pending, plot_dir) -> int:
         controller=args.controller, controller_model=args.controller_model, drag_factor=args.drag_factor,
         turbulence=args.turbulence, turbulence_time=args.turbulence_time, encoder_noise=args.encoder_noise,
         encoder_resolution=args.encoder_resolution, seed=args.seed, drag_model=args.drag_model, arm=args.arm,
+        current_field=args.current_field, field_file=args.field_file,
     ).config()
     plan, cached = cached_plan(PlanRequest(
         args.scenario, fish=args.fish, patch=args.patch, radius=args.radius, random_fish=args.random_fish,
@@ -171,7 +192,7 @@ def _simulate(args: argparse.Namespace, pending, plot_dir) -> int:
     result = _simulated(args, plan, config, pending, plan.trajectory.dt)
     with interrupts.held():  # the run has ended: its outcome is decided, its reporting finished
         try:
-            write_plots(result, plot_dir, stem, args.scenario)
+            write_plots(result, plot_dir, stem, args.scenario, config.field())
         except OutputWriteError as exc:
             result.metrics["plots"] = []
             result.metrics["output_error"] = "; ".join(filter(None, (result.metrics.get("output_error"), str(exc))))
@@ -260,13 +281,18 @@ def live_hint(url: str) -> str:
             "`bravo-sim layout bravo_sim_layout.json` writes it: import it with Layouts -> Import from file)")
 
 
-def write_plots(result, plot_dir, stem: str, scenario: str) -> None:
+def write_plots(result, plot_dir, stem: str, scenario: str, field=None) -> None:
+    """The run's plots into ``plot_dir`` named after ``stem``, and a current ``field``'s (not uniform) beside them."""
     if plot_dir is None or result.recording.count < 2:
         return
     from bravo_sim.tasks.outputs.plots import make_plots
     from bravo_sim.tasks.outputs.series import Series
 
     written = make_plots(Series.from_recording(result.recording, result.metrics), scenario, plot_dir, prefix=stem)
+    if field is not None:  # the water it ran in, beside its plots
+        from bravo_sim.tasks.outputs.field_plot import write_field_plot
+
+        written.append(write_field_plot(field, Path(plot_dir) / f"{stem}_current_field.png"))
     result.metrics["plots"] = [str(p) for p in written]
 
 

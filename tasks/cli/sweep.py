@@ -11,14 +11,14 @@ import sys
 from bravo_sim.errors import InvalidArgumentError
 from bravo_sim.tasks.cli.validators import finite_float, non_negative, path, positive, seed
 from bravo_sim.controllers.catalog import CONTROLLER_MODELS, CONTROLLERS
-from bravo_sim.names import ARM_NAMES, DRAG_MODEL_NAMES
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DRAG_MODEL_NAMES
 from bravo_sim.tasks.scenarios.catalog import SCENARIOS
 from bravo_sim.tasks.sweep.batch import MAX_WORKERS_PER_CORE, check_workers
 from bravo_sim.tasks.sweep.grid import MAX_RUNS
 from bravo_sim.tasks.sweep.ray_backend import ADDRESS_FORMS, CONNECT_TIMEOUT_S
 
 FLAG_KEYS = ("scenario", "current", "controller", "controller_model", "drag_factor", "turbulence", "turbulence_time",
-             "encoder_noise", "encoder_resolution", "seed", "drag_model", "arm")
+             "encoder_noise", "encoder_resolution", "seed", "drag_model", "arm", "current_field", "field_file")
 
 
 def add_parser(sub) -> None:
@@ -45,6 +45,9 @@ def add_parser(sub) -> None:
     sweep.add_argument("--patch", nargs="+", metavar="ANGLE HEIGHT RADIUS",
                        help="tank_cleaning's patches [rad, m, m; radius 0: the largest], three numbers each, or 'random'")
     sweep.add_argument("--arm", nargs="+", choices=ARM_NAMES, help="bravo7_2020 (default), bravo7_mk2, bravo7_mk2_ft")
+    sweep.add_argument("--current-field", nargs="+", choices=CURRENT_FIELD_NAMES,
+                       help="uniform (default: the current everywhere), ras (the tank's flow, --current its wall speed), grid (--field-file)")
+    sweep.add_argument("--field-file", nargs="+", type=path, metavar="PATH", help="the grid field's CSV or NPZ files")
     water = sweep.add_mutually_exclusive_group()
     water.add_argument("--water", choices=("on", "off", "both"), default=None, help="water effects (default on)")
     water.add_argument("--no-water", action="store_true", help="same as --water off")

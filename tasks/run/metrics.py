@@ -215,6 +215,7 @@ def parameters(config: RunConfig) -> dict:
         "encoder_resolution_rad": config.encoder_resolution,
         "drag_model": config.drag_model,
         "arm": config.arm,
+        **({"current_field": config.field().describe()} if config.current_field != "uniform" else {}),
     }
 
 

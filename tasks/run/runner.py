@@ -324,7 +324,7 @@ def _finish(plan: Plan, config: RunConfig, setup: _Setup, end: LoopEnd, divergen
                 metrics = run_metrics(metrics, plan, config, divergence, end, setup.holding, reconstruction, sim_time)
             finally:
                 if pending is not None:
-                    path, write_error = _write(pending, plant, recorder.recording, metrics, metadata, plan.scenario)
+                    path, write_error = _write(pending, plant, recorder.recording, metrics, metadata, plan.scenario, config.field())
                 metrics["log"] = str(path) if path else None
                 if write_error is not None:
                     metrics["output_error"] = str(write_error)
@@ -344,7 +344,7 @@ def _finish(plan: Plan, config: RunConfig, setup: _Setup, end: LoopEnd, divergen
 
 
 def _write(pending: PendingFile, plant: mujoco.MjModel, recording: Recording, metrics: dict, metadata: dict | None,
-           scenario: str) -> tuple[Path | None, OutputWriteError | None]:
+           scenario: str, field=None) -> tuple[Path | None, OutputWriteError | None]:
     """Write the log (its metrics without the machine's clocks: same run, same bytes), timing it
     into ``metrics``; the path, or the write's error."""
     # Imported here, not with the runner: the log writer and the Foxglove SDK take ~0.06 s to
@@ -355,7 +355,7 @@ def _write(pending: PendingFile, plant: mujoco.MjModel, recording: Recording, me
     began = time.perf_counter(), time.process_time()
     path = error = None
     try:
-        path = write_log(pending, plant, recording, logged, {**(metadata or {}), "scenario": scenario})
+        path = write_log(pending, plant, recording, logged, {**(metadata or {}), "scenario": scenario}, field=field)
     except OutputWriteError as exc:
         error = exc
     finally:

@@ -122,6 +122,11 @@ class RunMetrics(_Required, total=False):
     """An output that could not be written (exit code 4)."""
     plots: list[str]
     """``bravo-sim run --plots``: the PNGs written."""
+    current_field: dict
+    """A non-uniform current field's parameters (``kind``, and the ``ras`` field's
+    ``speed_m_s``, ``core_radius_m``, ``roughness_m``, ``layer_thickness_m``, ``inflow``,
+    ``fish``, ``clockwise``, or the ``grid`` field's ``source`` and ``points``); then
+    ``current_m_s`` is the velocity the speed came from."""
 
 
 REQUIRED_KEYS = tuple(_Required.__annotations__)

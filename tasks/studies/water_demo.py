@@ -42,6 +42,8 @@ class WaterReport:
         joint_error_final: q_ref - q at the end [rad].
         sim_time_s: Simulated time [s].
         wall_time_s: [s].
+        current_field: A non-uniform field's parameters (then ``current`` is its flow at the
+            arm's base and the drag each link's own), or None.
     """
 
     current: list[float]
@@ -56,6 +58,7 @@ class WaterReport:
     joint_error_final: list[float]
     sim_time_s: float
     wall_time_s: float
+    current_field: dict | None = None
 
 
 def _mass_diagonal(model: mujoco.MjModel, data: mujoco.MjData, dof: np.ndarray) -> np.ndarray:
@@ -65,7 +68,8 @@ def _mass_diagonal(model: mujoco.MjModel, data: mujoco.MjData, dof: np.ndarray) 
     return np.diag(full)[dof]
 
 
-def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: float = 5.0, arm: str = DEFAULT_ARM) -> WaterReport:
+def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: float = 5.0, arm: str = DEFAULT_ARM,
+                   field=None) -> WaterReport:
     """Run the demonstration.
 
     Args:
@@ -73,13 +77,19 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
         direction: Current direction, world frame.
         duration: Simulated time [s], within (0, limits.WATER_DURATION_MAX_S].
         arm: ``bravo_sim.ARMS``.
+        field: A non-uniform current field (:func:`bravo_sim.current_field`) instead of the
+            speed and direction: each link in its local flow.
 
     Raises:
         InvalidArgumentError: A duration out of bounds.
     """
     limits.water_duration(duration)
-    current = bravo_sim.current_velocity(speed, direction)
-    plant = bravo_sim.load_model(current=current, arm=arm)
+    if field is None:
+        current = bravo_sim.current_velocity(speed, direction)
+        plant = bravo_sim.load_model(current=current, arm=arm)
+    else:
+        plant = bravo_sim.load_model(current_field=field, arm=arm)
+        current = plant.opt.wind.copy()
     dry = bravo_sim.load_model(water=False, contacts=False, arm=arm)
     still = bravo_sim.load_model(contacts=False, joint_limits=False, arm=arm)
     index = bravo_sim.ArmIndex.of(plant)
@@ -87,6 +97,7 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
     data = mujoco.MjData(plant)
     mujoco.mj_resetDataKeyframe(plant, data, ready)
     q_hold = data.qpos[index.qpos].copy()
+    forcing = None if field is None else bravo_sim.FieldForcing(plant, data, field)
 
     statics = {}
     for name, model in (("dry", dry), ("wet", still)):
@@ -95,7 +106,9 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
         mujoco.mj_inverse(model, d)
         statics[name] = d.qfrc_inverse[index.dof].copy()
     mujoco.mj_forward(plant, data)
-    drag = data.qfrc_fluid[index.dof].copy()
+    if forcing is not None:
+        forcing.update()
+    drag = data.qfrc_fluid[index.dof] + data.qfrc_applied[index.dof]
     if not np.all(np.isfinite(drag)):
         raise DivergenceError(
             f"the current of {speed:.3g} m/s gives non-finite drag at t = 0 s: "
@@ -120,7 +133,8 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
         deflection[0] = max(deflection[0], float(np.linalg.norm(data.site_xpos[index.tcp_site] - tcp_start)))
 
     steps = int(round(duration / plant.opt.timestep))
-    end = ClosedLoop(plant, data, control, [hold] * (steps + 1), controller.commanded_torque, Ticks(1, on_tick=measure)).run()
+    ticks = Ticks(1, on_tick=measure, field=None if forcing is None else forcing.update)
+    end = ClosedLoop(plant, data, control, [hold] * (steps + 1), controller.commanded_torque, ticks).run()
     if end.interrupted is not None:
         raise end.interrupted
     if not end.complete:
@@ -136,7 +150,7 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
         holding_torque_dry=statics["dry"].tolist(),
         holding_torque_wet=statics["wet"].tolist(),
         drag_torque=drag.tolist(),
-        drag_torque_strip_theory=strip_drag_generalized_forces(q_hold, zeros, current, arm=arm).tolist(),
+        drag_torque_strip_theory=strip_drag_generalized_forces(q_hold, zeros, current if field is None else field.velocity, arm=arm).tolist(),
         inertia_dry=inertia["dry"].tolist(),
         inertia_wet=inertia["wet"].tolist(),
         tcp_deflection_max_mm=1e3 * max(deflection[0], deflection_final),
@@ -144,14 +158,16 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
         joint_error_final=(q_hold - data.qpos[index.qpos]).tolist(),
         sim_time_s=steps * plant.opt.timestep,
         wall_time_s=wall,
+        current_field=None if field is None else field.describe(),
     )
 
 
 def format_report(report: WaterReport) -> str:
     """A readable table of the report."""
     speed = float(np.linalg.norm(report.current))
+    where = "" if report.current_field is None else f" at the arm's base, in the {report.current_field['kind']} field (each link in its own flow)"
     lines = [
-        f"Bravo 7 in the smolt tank, held at its ready pose; current {speed:.2f} m/s, velocity {np.round(report.current, 3).tolist()} m/s (world)",
+        f"Bravo 7 in the smolt tank, held at its ready pose; current {speed:.2f} m/s, velocity {np.round(report.current, 3).tolist()} m/s (world){where}",
         "",
         f"{'joint':>6} {'hold dry':>10} {'hold wet':>10} {'drag':>9} {'drag strip':>11} {'I dry':>8} {'I wet':>8}",
         f"{'':>6} {'[N m]':>10} {'[N m]':>10} {'[N m]':>9} {'[N m]':>11} {'[kg m2]':>8} {'[kg m2]':>8}",
