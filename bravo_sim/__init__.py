@@ -35,7 +35,7 @@ _LAZY = {
         "SCENE_NAMES",
         "CURRENT_FIELD_NAMES",
     ),
-    "bravo_sim.flow.field": ("current_field",),
+    "bravo_sim.flow.factory": ("current_field",),
     "bravo_sim.flow.forcing": ("FieldForcing",),
     "bravo_sim.model": (
         "ARM_ACTUATORS",

@@ -127,14 +127,10 @@ def set_current(model: mujoco.MjModel, velocity: Sequence[float]) -> None:
 
 
 def _field_wind(field) -> np.ndarray:
-    """The wind a field's model starts with: its velocity (uniform) or its flow at the reference point."""
-    from bravo_sim.flow.field import REFERENCE_POINT
-
-    if not hasattr(field, "velocity") or not hasattr(field, "uniform"):
+    """The wind a field's model starts with: its velocity (uniform) or its flow at the arm's base."""
+    if not hasattr(field, "reference_wind") or not hasattr(field, "uniform"):
         raise InvalidArgumentError(f"current_field must be a current field (bravo_sim.current_field), got {field!r}")
-    if field.uniform:
-        return np.asarray(field.vector, dtype=float)
-    return np.asarray(field.velocity(np.array([REFERENCE_POINT]))[0], dtype=float)
+    return np.asarray(field.vector if field.uniform else field.reference_wind(), dtype=float)
 
 
 def load_model(

@@ -97,7 +97,7 @@ class FieldForcing:
         self.sites = np.asarray(sites, dtype=int)
         self.fluctuation = None if fluctuation is None else np.asarray(fluctuation, float)
         flows = 2 if self.fluctuation is None else 4  # local, reference; then the mean field's two
-        self.mean_reference = field.velocity(np.array([REFERENCE_POINT]))[0]
+        self.mean_reference = field.reference_wind()
         """The mean flow at the reference point [m/s] (3,): the wind without turbulence."""
         self.generalized = np.zeros(model.nv)
         """The correction of the last update [N m] (nv,), also in ``data.qfrc_applied``."""

@@ -68,6 +68,30 @@ def _mass_diagonal(model: mujoco.MjModel, data: mujoco.MjData, dof: np.ndarray) 
     return np.diag(full)[dof]
 
 
+def _plant(speed: float, direction, arm: str, field) -> tuple[mujoco.MjModel, np.ndarray]:
+    """The tank in the current (or the field) and the wind it was given [m/s]."""
+    if field is None:
+        current = bravo_sim.current_velocity(speed, direction)
+        return bravo_sim.load_model(current=current, arm=arm), current
+    plant = bravo_sim.load_model(current_field=field, arm=arm)
+    return plant, plant.opt.wind.copy()
+
+
+def _statics(dry: mujoco.MjModel, still: mujoco.MjModel, index, q_hold: np.ndarray) -> tuple[dict, dict]:
+    """The torques holding ``q_hold`` [N m] and the joint-space inertia's diagonal [kg m^2],
+    in air (``dry``) and in still water (``still``), keyed "dry" and "wet"."""
+    statics, inertia = {}, {}
+    for name, model in (("dry", dry), ("wet", still)):
+        d = mujoco.MjData(model)
+        d.qpos[index.qpos] = q_hold
+        mujoco.mj_inverse(model, d)
+        statics[name] = d.qfrc_inverse[index.dof].copy()
+        d = mujoco.MjData(model)
+        d.qpos[index.qpos] = q_hold
+        inertia[name] = _mass_diagonal(model, d, index.dof)
+    return statics, inertia
+
+
 def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: float = 5.0, arm: str = DEFAULT_ARM,
                    field=None) -> WaterReport:
     """Run the demonstration.
@@ -84,12 +108,7 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
         InvalidArgumentError: A duration out of bounds.
     """
     limits.water_duration(duration)
-    if field is None:
-        current = bravo_sim.current_velocity(speed, direction)
-        plant = bravo_sim.load_model(current=current, arm=arm)
-    else:
-        plant = bravo_sim.load_model(current_field=field, arm=arm)
-        current = plant.opt.wind.copy()
+    plant, current = _plant(speed, direction, arm, field)
     dry = bravo_sim.load_model(water=False, contacts=False, arm=arm)
     still = bravo_sim.load_model(contacts=False, joint_limits=False, arm=arm)
     index = bravo_sim.ArmIndex.of(plant)
@@ -99,26 +118,17 @@ def run_water_demo(speed: float = 0.3, direction=(0.0, 1.0, 0.0), duration: floa
     q_hold = data.qpos[index.qpos].copy()
     forcing = None if field is None else bravo_sim.FieldForcing(plant, data, field)
 
-    statics = {}
-    for name, model in (("dry", dry), ("wet", still)):
-        d = mujoco.MjData(model)
-        d.qpos[index.qpos] = q_hold
-        mujoco.mj_inverse(model, d)
-        statics[name] = d.qfrc_inverse[index.dof].copy()
+    statics, inertia = _statics(dry, still, index, q_hold)
     mujoco.mj_forward(plant, data)
+    drag = data.qfrc_fluid[index.dof].copy()
     if forcing is not None:
         forcing.update()
-    drag = data.qfrc_fluid[index.dof] + data.qfrc_applied[index.dof]
+        drag += data.qfrc_applied[index.dof]  # the local flow's correction is drag too
     if not np.all(np.isfinite(drag)):
         raise DivergenceError(
             f"the current of {speed:.3g} m/s gives non-finite drag at t = 0 s: "
             "far beyond anything the arm could meet", 0.0, "qfrc_fluid", "current too strong",
         )
-    inertia = {}
-    for name, model in (("dry", dry), ("wet", still)):
-        d = mujoco.MjData(model)
-        d.qpos[index.qpos] = q_hold
-        inertia[name] = _mass_diagonal(model, d, index.dof)
 
     controller = make_controller("idc", still, plant.opt.timestep, bandwidth=HOLD_BANDWIDTH)
     zeros = np.zeros(6)
