@@ -52,8 +52,8 @@ def plant_steps(drag: str, variant: str, steps: int) -> tuple[float, float]:
             step(model, data)
     else:
         update = forcing.update
-        for _ in range(steps // LOG_EVERY):
-            update(0)
+        for tick in range(steps // LOG_EVERY):
+            update(tick)
             for _ in range(LOG_EVERY):
                 step(model, data)
     return 1e6 * (time.perf_counter() - wall) / steps, 1e6 * (time.process_time() - cpu) / steps

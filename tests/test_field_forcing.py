@@ -197,3 +197,31 @@ def test_a_uniform_field_or_no_water_is_refused():
     dry = bravo_sim.load_model(water=False)
     with pytest.raises(bravo_sim.InvalidArgumentError, match="needs water"):
         bravo_sim.FieldForcing(dry, mujoco.MjData(dry), bravo_sim.current_field("ras", speed=0.3))
+
+
+def test_between_corrections_the_wind_and_the_tcp_flow_follow_the_turbulence_and_the_correction_is_held():
+    field = bravo_sim.current_field("ras", speed=0.3)
+    model = bravo_sim.load_model(current_field=field)
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("stowed").id)
+    mujoco.mj_forward(model, data)
+    tcp = model.site("tcp").id
+    fluctuation = np.array([[0.2, -0.1, 0.05], [-0.15, 0.3, -0.02], [0.0, 0.1, 0.1]])
+    held = bravo_sim.FieldForcing(model, data, field, fluctuation, sites=(tcp,), every=2)
+    fresh_model = bravo_sim.load_model(current_field=field)
+    fresh = bravo_sim.FieldForcing(fresh_model, data, field, fluctuation, sites=(tcp,), every=1)
+    held.update(0)
+    first = held.generalized.copy()
+    mujoco.mj_step(model, data)  # the arm moves: a fresh correction would differ
+    held.update(1)
+    fresh.update(1)
+    np.testing.assert_array_equal(held.generalized, first)  # held over the odd tick
+    np.testing.assert_array_equal(data.qfrc_applied[: model.nv], fresh.generalized)  # fresh wrote last
+    np.testing.assert_allclose(model.opt.wind, fresh_model.opt.wind, rtol=1e-12)  # the wind follows tick 1
+    mean = field.velocity(data.site_xpos[tcp])[0]
+    np.testing.assert_allclose(held.site_flow[0], fresh.site_flow[0], rtol=1e-2)  # the tcp barely moved in one step
+    np.testing.assert_allclose(held.site_flow[0], mean + np.linalg.norm(mean) * fluctuation[1], rtol=1e-2)
+    held.update(2)
+    assert not np.array_equal(held.generalized, first)  # the next even tick evaluates again
+    with pytest.raises(bravo_sim.InvalidArgumentError, match="every"):
+        bravo_sim.FieldForcing(model, data, field, every=0)

@@ -1,7 +1,7 @@
-"""Each link feels the flow where it is: a current field applied to a model, once per tick.
+"""Each link feels the flow where it is: a current field applied to a model, tick by tick.
 
 MuJoCo's ``opt.wind`` is one vector for the whole model. :class:`FieldForcing` makes a
-non-uniform field act locally at a fraction of a per-step callback's cost: once per control
+non-uniform field act locally at a fraction of a per-step callback's cost: at every control
 tick it sets ``wind`` to the flow at the arm's base (:data:`~bravo_sim.flow.field.REFERENCE_POINT`)
 and writes into ``qfrc_applied`` the generalized force of the difference, for every fluid
 element (each ellipsoid-model geom, each inertia-box body: the strip mode's plates), between
@@ -10,10 +10,10 @@ probe model: :mod:`bravo_sim.flow.fluid_probe`):
 
     qfrc_applied = sum_e J_e^T [w_e(v_e - u(x_e)) - w_e(v_e - u_ref)],
 
-evaluated at the data's state (that of the last step's forward pass) and held until the next
-tick. MuJoCo keeps computing the reference part every step with the arm's own motion, so an
-arm at rest feels exactly the local flow, and a moving arm's correction is at most a tick
-old. ``known`` is the same term for the mean field alone (the ``exact`` controller model
+evaluated at the data's state (that of the last step's forward pass) every
+:data:`CORRECTION_EVERY` ticks and held in between. MuJoCo keeps computing the reference part
+every step with the arm's own motion, so an arm at rest feels exactly the local flow, and a
+moving arm's correction is at most that many ticks old. ``known`` is the same term for the mean field alone (the ``exact`` controller model
 subtracts it from its ``mj_inverse``; it does not know the turbulence, as for a uniform current).
 
 Turbulence: one Gauss-Markov fluctuation n(t) per axis (:mod:`bravo_sim.water.turbulence`,
@@ -34,6 +34,14 @@ import numpy as np
 from bravo_sim.errors import InvalidArgumentError
 from bravo_sim.flow.field import REFERENCE_POINT
 from bravo_sim.flow.fluid_probe import FluidProbe
+
+
+CORRECTION_EVERY = 2
+"""Ticks between two evaluations of the correction: every 40 ms at the run's 20 ms tick. [A]
+What it holds changes slowly: over 40 ms a link moves a few centimetres in a flow that varies
+over metres, and the correction's dependence on the link's own velocity is the drag's slope
+times the flow's variation over the arm (a second-order term); held that long it costs a
+step about half as much as at every tick (benchmarks/current_field_cost.py)."""
 
 
 def fluid_elements(model: mujoco.MjModel, shields: bool = False) -> tuple[np.ndarray, np.ndarray]:
@@ -81,13 +89,21 @@ class FieldForcing:
         sites: Site ids whose flow :meth:`update` also evaluates (:attr:`site_flow`; the tcp's
             is logged).
         shields: Include the zero-coefficient shields (see :func:`fluid_elements`).
+        every: Evaluate the correction at every ``every``-th tick and hold it in between
+            (:data:`CORRECTION_EVERY`); the wind and the sites' flow follow the turbulence at
+            every tick.
 
     Raises:
         InvalidArgumentError: A model without water, or a uniform field (set the wind instead).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, field, fluctuation: np.ndarray | None = None,
-                 sites: Sequence[int] = (), shields: bool = False):
+                 sites: Sequence[int] = (), shields: bool = False, every: int = CORRECTION_EVERY):
+        if not isinstance(every, (int, np.integer)) or isinstance(every, bool) or every < 1:
+            raise InvalidArgumentError(f"every must be a whole number of ticks >= 1, got {every!r}")
+        self.every = int(every)
+        """Ticks between two evaluations of the correction (the wind follows every tick)."""
+        self._evaluated = False
         if model.opt.density == 0.0:
             raise InvalidArgumentError("a current field needs water: this model was loaded with water=False")
         if field.uniform:
@@ -149,11 +165,28 @@ class FieldForcing:
         self._sum[self._member, np.arange(e)] = 1.0
         self._group_vel = np.zeros((len(leaders), 6))
         self._group_wrench = np.zeros((len(leaders), 6))
-        self._group_calls = [
-            (mujoco.mjtObj.mjOBJ_GEOM if self._is_geom[k] else mujoco.mjtObj.mjOBJ_BODY, int(ids[k]), self._group_vel[i],
-             self._group_wrench[i, :3], self._group_wrench[i, 3:], self._points[k], int(body[k]))
-            for i, k in enumerate(leaders)
-        ]
+        # Velocities and generalized forces from MuJoCo's com-based quantities, all groups at
+        # once: a body's cvel is its (w, v) at its tree's subtree_com c, so a point p moves at
+        # v + w x (p - c); a wrench (f, tau) at p is the spatial force (tau + (p - c) x f, f) at
+        # c, and dof j, whose motion is cdof_j, takes cdof_j . that from every group in its
+        # body's subtree (what mj_applyFT gives, one group at a time).
+        lead = np.array(leaders, dtype=int)
+        group_body = body[lead]
+        self._group_rows = lead
+        self._group_body = group_body
+        self._group_root = m.body_rootid[group_body]
+        dof_body = m.dof_bodyid
+        below = np.zeros((m.nv, len(leaders)))
+        for j in range(m.nv):
+            for i, b in enumerate(group_body):
+                a = int(b)
+                while a > 0 and a != dof_body[j]:
+                    a = int(m.body_parentid[a])
+                below[j, i] = float(a == dof_body[j])
+        self._below = below
+        self._offset, self._cross, self._cross_tmp = np.zeros((3, len(leaders), 3))
+        self._spatial = np.zeros((len(leaders), 6))
+        self._power = np.zeros((m.nv, len(leaders)))
         self._pairs = ((0, 1),) if flows == 2 else ((0, 1), (2, 3))
         gather = []
         if g:
@@ -162,19 +195,31 @@ class FieldForcing:
             gather += [(d.xipos.take, self.bodies, self._points[g:e]), (d.ximat.take, self.bodies, self._rot[g:].reshape(e - g, 9))]
         if s:
             gather.append((d.site_xpos.take, self.sites, self._points[e:-1]))
+        self._gather = gather
+        self._wrench = self.probe.wrench.reshape(flows, e, 2, 3)
+        self._world_flat = self._world.reshape(e, 6)
+        gw, sp, gv = self._group_wrench, self._spatial, self._group_vel
+        self._views = (gv[:, :3], gv[:, 3:], gw[:, :3], gw[:, 3:], sp[:, :3], sp[:, 3:], sp.T)
+        self._held = (self._mean[-1], self._speed[-1:], self._mean[e:-1], self._speed[e:-1, None])
         # Everything the tick touches, fetched once (each MjData attribute access builds an array).
-        self._hot = (m, d, gather, self._mean, self._local, self._rel, e, m.opt.wind, self._group_calls,
-                     self._member, self._world_vel, self._group_vel, self._rot, self._probe_velocity,
-                     self.probe.wrench.reshape(flows, e, 2, 3), self._diff, self._world, self._world.reshape(e, 6),
-                     self._sum, self._group_wrench, d.qfrc_applied)
+        self._hot = (d.cvel.take, d.subtree_com.take, d.cdof, m.opt.wind, d.qfrc_applied)
 
     def update(self, tick: int = 0) -> None:
         """Set the wind and the correction for tick ``tick`` (its row of the fluctuation), from
         the data's kinematics as they are (after ``mj_forward``, or after ``mj_step``: the
         state that step started from). Allocates no array (but in the grid field's scipy call)."""
-        (m, d, gather, mean, local, rel, e, wind, group_calls, member, world_vel, group_vel,
-         rot, probe_velocity, wrench, diff, world, flat_world, total, group_wrench, applied) = self._hot
-        for take, ids, out in gather:  # bound ndarray.take, mode "clip": "raise" would buffer the output
+        cvel, subtree_com, cdof, wind, applied = self._hot
+        if tick % self.every and self._evaluated:
+            if self.fluctuation is not None:  # the held means, this tick's turbulence
+                ref_mean, ref_speed, site_mean, site_speed = self._held
+                np.multiply(ref_speed, self.fluctuation[tick], wind)
+                np.add(wind, ref_mean, wind)
+                np.multiply(site_speed, self.fluctuation[tick], self.site_flow)
+                np.add(self.site_flow, site_mean, self.site_flow)
+            return
+        self._evaluated = True
+        mean, local, e = self._mean, self._local, len(self._is_geom)
+        for take, ids, out in self._gather:  # bound ndarray.take, mode "clip": "raise" would buffer the output
             take(ids, 0, out, "clip")
         self._evaluate()
         if self.fluctuation is None:
@@ -189,19 +234,45 @@ class FieldForcing:
         np.copyto(self.site_flow, local[e:-1])
         local.take(self._flow_rows, 0, self._flow[: len(self._flow_rows)], "clip")  # (local, reference) at each element
         mujoco.mju_copy(wind, local[-1])
-        velocity = mujoco.mj_objectVelocity
-        for kind, ident, out, _, _, _, _ in group_calls:
-            velocity(m, d, kind, ident, out, 0)
-        group_vel.take(member, 0, world_vel, "clip")
+        group_vel, offset = self._group_vel, self._offset
+        cvel(self._group_body, 0, group_vel, "clip")  # (w, v) at c
+        self._points.take(self._group_rows, 0, offset, "clip")
+        subtree_com(self._group_root, 0, self._cross_tmp, "clip")
+        np.subtract(offset, self._cross_tmp, offset)  # p - c
+        angular, linear, force, torque, spatial_torque, spatial_force, spatial_t = self._views
+        self._cross_product(angular, offset, linear)  # v(p) = v + w x (p - c)
+        world_vel, rel = self._world_vel, self._rel
+        group_vel.take(self._member, 0, world_vel, "clip")
         np.subtract(world_vel[:, 3:], self._flow, rel[:, :, 0])  # v - u
         np.copyto(rel[:, :, 1], world_vel[:, :3])  # w
-        np.matmul(rel, rot, out=probe_velocity)  # into the elements' frames: R^T x as rows x R
+        np.matmul(rel, self._rot, out=self._probe_velocity)  # into the elements' frames: R^T x as rows x R
         self.probe.evaluate()
+        wrench, diff, world, spatial = self._wrench, self._diff, self._world, self._spatial
         for (a, b), target in zip(self._pairs, (self.generalized, self.known)):
             np.subtract(wrench[a], wrench[b], diff)
             np.matmul(diff, self._rot_t, out=world)  # back to the world frame
-            np.matmul(total, flat_world, out=group_wrench)
-            target.fill(0.0)
-            for _, _, _, force, torque, point, body in group_calls:
-                mujoco.mj_applyFT(m, d, force, torque, point, body, target)
+            np.matmul(self._sum, self._world_flat, out=self._group_wrench)  # (f, tau) per group at its point
+            np.copyto(spatial_force, force)
+            np.copyto(spatial_torque, torque)
+            self._cross_product(offset, force, spatial_torque)  # tau + (p - c) x f
+            np.matmul(cdof, spatial_t, out=self._power)
+            np.multiply(self._power, self._below, self._power)
+            np.add.reduce(self._power, 1, out=target)
         mujoco.mju_copy(applied, self.generalized)
+
+    def _cross_product(self, a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+        """out += a x b, row by row, on the bound buffers (a, b, out: (groups, 3))."""
+        t, u = self._cross, self._cross_tmp
+        a.take(_NEXT, 1, t, "clip")
+        b.take(_AFTER, 1, u, "clip")
+        np.multiply(t, u, t)
+        np.add(out, t, out)
+        a.take(_AFTER, 1, t, "clip")
+        b.take(_NEXT, 1, u, "clip")
+        np.multiply(t, u, t)
+        np.subtract(out, t, out)
+
+
+_NEXT = np.array([1, 2, 0])
+_AFTER = np.array([2, 0, 1])
+"""(a x b)_k = a_{k+1} b_{k+2} - a_{k+2} b_{k+1}: the index rolls of a cross product."""
