@@ -210,3 +210,41 @@ def test_the_ft_reading_holds_the_waters_drag_on_the_jaws():
     # The arm held still: the current changes the reading by minus the drag (link 6 need not hold what the water pushes).
     assert np.linalg.norm(drag[:3]) > 0.15, drag  # [N] ~ 1/2 rho C_D D L U^2 on the jaws: a quarter newton
     assert np.allclose(change, -drag, atol=0.03 * np.linalg.norm(drag[:3])), (change, drag)
+
+
+@pytest.mark.slow
+def test_the_served_arm_stands_in_the_tank_s_flow_and_logs_it_at_the_tcp(tmp_path):
+    import subprocess
+    import sys
+
+    import mujoco
+
+    import bravo_sim
+    from tests.mcap_file_order import assert_in_log_time_order
+
+    log = tmp_path / "field.mcap"
+    served = start_server("--scenario", "empty", "--current-field", "ras", "--current", "0.3", "--duration", "3", "--log", str(log))
+    client = UdpClient(served.port)
+    try:
+        before = positions(client)
+        time.sleep(1.5)
+        after = positions(client)
+    finally:
+        client.close()
+    code, err = served.wait(timeout=60)
+    assert code == 0, err
+    assert [after[d] for d in DEVICES] == pytest.approx([before[d] for d in DEVICES], abs=JOINT_TOLERANCE)  # held in the flow
+    model = bravo_sim.load_model()
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, model.key("stowed").id)
+    mujoco.mj_kinematics(model, data)
+    expected = bravo_sim.current_field("ras", speed=0.3).velocity(data.site_xpos[model.site("tcp").id])[0]
+    flows = [json.loads(payload)["velocity"] for topic, _, payload in assert_in_log_time_order(log) if topic == "/current"]
+    assert len(flows) > 50
+    np.testing.assert_allclose(flows[-1], expected, atol=2e-3)  # the field at the held tcp, not the wall speed
+    assert abs(np.linalg.norm(expected) - 0.3) > 0.02
+    for argv, message in ((["--current-field", "grid"], "--field-file"),  (["--current-field", "grid", "--field-file", str(tmp_path / "none.csv")], "no such file")):
+        result = subprocess.run([sys.executable, "-m", "bravo_sim.tasks.cli.main", "serve", "--udp", "127.0.0.1:0", *argv],
+                                capture_output=True, text=True, timeout=60)
+        assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+        assert message is None or message in result.stderr, result.stderr

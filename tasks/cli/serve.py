@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 
 from bravo_sim.errors import InvalidArgumentError
-from bravo_sim.names import ARM_NAMES, DEFAULT_ARM
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DEFAULT_ARM, DEFAULT_CURRENT_FIELD
 from bravo_sim.tasks.cli.exit_codes import EXIT_DIVERGED, EXIT_OK, EXIT_OUTPUT
 from bravo_sim.tasks.cli.validators import ARM_HELP, non_negative, path, port, positive
 from bravo_sim.tasks.serve.options import (DEFAULT_CURRENT, DEFAULT_HOST, DEFAULT_LIVE_PORT, DEFAULT_PORT, DEFAULT_SCENE, MAX_LOGGED_DURATION, MAX_SPEED, SCENES,
@@ -36,8 +36,12 @@ def add_parser(sub) -> None:
     serve.add_argument("--scenario", choices=SCENES, default=DEFAULT_SCENE,
                        help="the tank around the arm: the fish to pick up, the wall patch to clean, or neither within reach "
                             f"(default {DEFAULT_SCENE})")
-    serve.add_argument("--current", type=non_negative, default=DEFAULT_CURRENT, metavar="SPEED",
-                       help=f"water current along world +y [m/s] (default {DEFAULT_CURRENT}; 0: still water)")
+    serve.add_argument("--current", type=non_negative, default=None, metavar="SPEED",
+                       help=f"water current along world +y [m/s] (default {DEFAULT_CURRENT}; 0: still water); "
+                            "with --current-field ras the tank flow's speed at the wall at mid-depth")
+    serve.add_argument("--current-field", choices=CURRENT_FIELD_NAMES, default=DEFAULT_CURRENT_FIELD,
+                       help="uniform (default: the current everywhere), ras (the tank's rotational flow), grid (--field-file)")
+    serve.add_argument("--field-file", type=path, default=None, metavar="PATH", help="the grid field's CSV or NPZ file")
     serve.add_argument("--speed", type=positive, default=1.0, metavar="X",
                        help=f"pace: simulated seconds per wall second (default 1: real time; at most {MAX_SPEED:g})")
     out = serve.add_mutually_exclusive_group()
@@ -54,8 +58,13 @@ def add_parser(sub) -> None:
 
 def options(args: argparse.Namespace) -> ServeOptions:
     """The session the arguments ask for (checked: bad input raises InvalidArgumentError)."""
+    from bravo_sim.tasks.cli.run import check_field_arguments
+
+    check_field_arguments(args)
     host, port = args.udp
-    return ServeOptions(host=host, port=port, serial=args.serial, arm=args.arm, scene=args.scenario, current=args.current,
+    current = 0.0 if args.current_field == "grid" else DEFAULT_CURRENT if args.current is None else args.current
+    return ServeOptions(host=host, port=port, serial=args.serial, arm=args.arm, scene=args.scenario, current=current,
+                        current_field=args.current_field, field_file=args.field_file,
                         speed=args.speed, log=None if args.no_log else args.log, duration=args.duration,
                         live=args.live, live_port=args.port)
 

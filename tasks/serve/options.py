@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass
 
 from bravo_sim.errors import InvalidArgumentError, UnknownNameError
-from bravo_sim.names import ARM_NAMES, DEFAULT_ARM
+from bravo_sim.names import ARM_NAMES, CURRENT_FIELD_NAMES, DEFAULT_ARM, DEFAULT_CURRENT_FIELD
 
 SCENES = ("fish_pickup", "tank_cleaning", "empty")
 """The tank around the served arm: ``fish_pickup`` the dead smolt where the case study picks
@@ -47,7 +47,11 @@ class ServeOptions:
         serial: Also open a pseudo-terminal speaking the protocol.
         arm: One of :data:`bravo_sim.names.ARM_NAMES`.
         scene: One of :data:`SCENES`.
-        current: Water speed [m/s] along world +y (0: still water).
+        current: Water speed [m/s] along world +y (0: still water); with ``current_field="ras"``
+            the rotational flow's speed at the wall at mid-depth.
+        current_field: One of :data:`bravo_sim.names.CURRENT_FIELD_NAMES`: ``uniform`` (the
+            current everywhere), ``ras`` (the tank's rotational flow), ``grid`` (``field_file``).
+        field_file: The grid field's CSV or NPZ file (``grid`` only).
         speed: Pace, simulated seconds per wall second (1: real time).
         log: MCAP log path (must not exist), or None: no log.
         duration: Wall time [s] after which the session ends (exit 0), or None: until a signal.
@@ -61,6 +65,8 @@ class ServeOptions:
     arm: str = DEFAULT_ARM
     scene: str = DEFAULT_SCENE
     current: float = DEFAULT_CURRENT
+    current_field: str = DEFAULT_CURRENT_FIELD
+    field_file: str | None = None
     speed: float = 1.0
     log: str | None = None
     duration: float | None = None
@@ -78,6 +84,10 @@ class ServeOptions:
             raise InvalidArgumentError(f"live view port must be 0..65535 (0: any free port), got {self.live_port!r}")
         if not (math.isfinite(self.current) and self.current >= 0):
             raise InvalidArgumentError(f"current speed must be a finite number >= 0 m/s, got {self.current!r}")
+        if self.current_field not in CURRENT_FIELD_NAMES:
+            raise UnknownNameError("current field", self.current_field, CURRENT_FIELD_NAMES)
+        if (self.current_field == "grid") != (self.field_file is not None):
+            raise InvalidArgumentError("the grid current field takes its velocities from a field file, and only it takes one")
         if not (math.isfinite(self.speed) and 0 < self.speed <= MAX_SPEED):
             raise InvalidArgumentError(f"speed must be > 0 and <= {MAX_SPEED:g} (simulated s per wall s), got {self.speed!r}")
         if self.duration is not None and not (math.isfinite(self.duration) and self.duration > 0):

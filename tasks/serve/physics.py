@@ -145,10 +145,13 @@ class Physics:
         clock = time.perf_counter
         started = origin = clock()
         k = 0
+        forcing = None if plant.forcing is None else plant.forcing.update
         while not stopping.is_set():
             began = clock()
             if commands:
                 commands.drain(apply)
+            if forcing is not None and k % LOG_EVERY == 0:
+                forcing(k // LOG_EVERY)
             if end_velocity.active:
                 end_velocity.tick()
             control()

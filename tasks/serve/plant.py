@@ -27,7 +27,7 @@ from bravo_sim.mjcf.jaws import has_ft_sensor
 from bravo_sim.model import JAW_JOINTS
 from bravo_sim.reach.ids import Mode
 from bravo_sim.tasks.run.config import RunConfig
-from bravo_sim.tasks.run.runner import load_plant, make_run_controller
+from bravo_sim.tasks.run.runner import field_forcing, load_plant, make_run_controller
 from bravo_sim.tasks.scenarios.geometry import FishPose, WallPatch, draw_patch, place_fish
 from bravo_sim.tasks.serve.options import ServeOptions
 
@@ -51,6 +51,8 @@ class ServedPlant:
         jaw_velocity: The left finger's ``qvel`` (1,) view [rad/s].
         modes: The MODE values the servos act on.
         force_torque: The force/torque sensor (``bravo7_mk2_ft`` only; :mod:`bravo_sim.force_torque`), or None.
+        forcing: The current field's forcing (:class:`bravo_sim.FieldForcing`; ``update(tick)``
+            every :data:`~bravo_sim.tasks.run.loop.LOG_EVERY` steps), or None: a uniform current.
     """
 
     model: mujoco.MjModel
@@ -63,6 +65,7 @@ class ServedPlant:
     jaw_velocity: np.ndarray
     modes: tuple[int, ...]
     force_torque: ForceTorque | None = None
+    forcing: bravo_sim.FieldForcing | None = None
 
 
 def place_scene(model: mujoco.MjModel, data: mujoco.MjData, scene: str) -> None:
@@ -77,14 +80,18 @@ def place_scene(model: mujoco.MjModel, data: mujoco.MjData, scene: str) -> None:
 
 def build_plant(options: ServeOptions) -> ServedPlant:
     """The served plant at its start, every servo in standby."""
-    config = RunConfig(current=(0.0, options.current, 0.0), arm=options.arm)
+    config = RunConfig(current=(0.0, options.current, 0.0), arm=options.arm, current_field=options.current_field,
+                       field_file=options.field_file)
     model, data, index = load_plant(config)
     place_scene(model, data, options.scene)
     mujoco.mj_forward(model, data)
-    controller, _, _ = make_run_controller(config, model, index)
+    forcing = field_forcing(config, model, data, index, 0, np.random.default_rng(0))  # steady: no turbulence drawn
+    if forcing is not None:
+        forcing.update(0)
+    controller, _, _ = make_run_controller(config, model, index, forcing)
     bank = ServoBank.for_model(model, data, options.arm)
     jaw_dof = int(model.joint(JAW_JOINTS[0]).dofadr[0])
     modes = tuple(int(m) for m in SIMULATED_MODES if bank.limits.torque_mode or m != Mode.TORQUE)
     force_torque = ForceTorque(model, data, options.arm, config.drag_model) if has_ft_sensor(arm_parameters(options.arm)) else None
     return ServedPlant(model, data, index, controller, bank, drive(bank, controller, model, data),
-                       model.body(bravo_sim.FISH_BODY).id, data.qvel[jaw_dof : jaw_dof + 1], modes, force_torque)
+                       model.body(bravo_sim.FISH_BODY).id, data.qvel[jaw_dof : jaw_dof + 1], modes, force_torque, forcing)

@@ -130,7 +130,7 @@ class SessionLog:
         self.pending, self.model = pending, plant.model
         data = plant.data
         self.protocol = ProtocolLog(lambda: data.time)
-        recorder = Recorder(plant.model, plant.index, ticks, intended_contact_bodies=(plant.fish,))
+        recorder = Recorder(plant.model, plant.index, ticks, intended_contact_bodies=(plant.fish,), forcing=plant.forcing)
         self.ticks = SessionRecorder(recorder, plant.bank.q_ref, plant.bank.qd_ref)
         self.events = recorder.recording.events
 
