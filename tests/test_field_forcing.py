@@ -170,13 +170,18 @@ def test_a_tick_allocates_nothing():
         assert current - base < 16384  # numpy's own caches of small blocks fill, then hold
 
 
-def test_turbulence_scales_with_the_local_speed_and_the_controller_knows_the_mean():
+def _stowed_in_the_ras_field():
+    """The ras field at 0.3 m/s, a tank model in it with its data at the stowed pose, the tcp's site id."""
     field = bravo_sim.current_field("ras", speed=0.3)
     model = bravo_sim.load_model(current_field=field)
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, model.key("stowed").id)
     mujoco.mj_forward(model, data)
-    tcp = model.site("tcp").id
+    return field, model, data, model.site("tcp").id
+
+
+def test_turbulence_scales_with_the_local_speed_and_the_controller_knows_the_mean():
+    field, model, data, tcp = _stowed_in_the_ras_field()
     fluctuation = np.array([[0.2, -0.1, 0.05]])
     forcing = bravo_sim.FieldForcing(model, data, field, fluctuation, sites=(tcp,))
     forcing.update(0)
@@ -200,12 +205,7 @@ def test_a_uniform_field_or_no_water_is_refused():
 
 
 def test_between_corrections_the_wind_and_the_tcp_flow_follow_the_turbulence_and_the_correction_is_held():
-    field = bravo_sim.current_field("ras", speed=0.3)
-    model = bravo_sim.load_model(current_field=field)
-    data = mujoco.MjData(model)
-    mujoco.mj_resetDataKeyframe(model, data, model.key("stowed").id)
-    mujoco.mj_forward(model, data)
-    tcp = model.site("tcp").id
+    field, model, data, tcp = _stowed_in_the_ras_field()
     fluctuation = np.array([[0.2, -0.1, 0.05], [-0.15, 0.3, -0.02], [0.0, 0.1, 0.1]])
     held = bravo_sim.FieldForcing(model, data, field, fluctuation, sites=(tcp,), every=2)
     fresh_model = bravo_sim.load_model(current_field=field)

@@ -273,27 +273,18 @@ class Recorder:
         mujoco.mju_copy(qvel, data.qvel)
         mujoco.mju_copy(ctrl, data.ctrl)
         mujoco.mju_copy(tau, tau_cmd)
-        mujoco.mju_copy(current, self.model.opt.wind)
+        mujoco.mju_copy(current, self._current)
         rec.count = k + 1
 
     def _record_in_field(self, data: mujoco.MjData, tau_cmd: np.ndarray) -> None:
         """:meth:`record` in a current field: the tcp's flow as the current, the wind and the
         local correction beside it."""
-        rec = self.recording
-        k = rec.count
-        if k >= len(rec.time):
-            return
-        rec.time[k] = data.time
-        qpos, qvel, ctrl, tau, current = self._rows[k]
-        wind, applied = self._field_rows[k]
-        mujoco.mju_copy(qpos, data.qpos)
-        mujoco.mju_copy(qvel, data.qvel)
-        mujoco.mju_copy(ctrl, data.ctrl)
-        mujoco.mju_copy(tau, tau_cmd)
-        mujoco.mju_copy(current, self._current)
-        mujoco.mju_copy(wind, self.model.opt.wind)
-        mujoco.mju_copy(applied, data.qfrc_applied)
-        rec.count = k + 1
+        k = self.recording.count
+        if k < len(self.recording.time):
+            wind, applied = self._field_rows[k]
+            mujoco.mju_copy(wind, self.model.opt.wind)
+            mujoco.mju_copy(applied, data.qfrc_applied)
+        Recorder.record(self, data, tau_cmd)
 
     def finish(
         self,
