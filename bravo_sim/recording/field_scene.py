@@ -14,6 +14,7 @@ import numpy as np
 from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
 
 from bravo_sim import scene
+from bravo_sim.errors import InvalidArgumentError
 
 LATTICE = (9, 9, 6)
 """Arrows along world x, y, z: every 0.2 m over the arm's reach, 0.16 m up from the floor."""
@@ -50,7 +51,7 @@ def fill_field_entity(entity: SceneEntity, field, frame_id: str) -> None:
     points = lattice_points()
     try:
         velocity = field.velocity(points)
-    except Exception:  # a grid field's data may not cover the lattice: draw where they do
+    except InvalidArgumentError:  # a grid field's data may not cover the lattice: draw where they do
         velocity = np.array([_or_nan(field, p) for p in points])
     speed = np.linalg.norm(velocity, axis=1)
     fastest = float(np.nanmax(speed)) if np.any(np.isfinite(speed)) else 0.0
@@ -72,5 +73,5 @@ def fill_field_entity(entity: SceneEntity, field, frame_id: str) -> None:
 def _or_nan(field, point: np.ndarray) -> np.ndarray:
     try:
         return field.velocity(point[None, :])[0]
-    except Exception:
+    except InvalidArgumentError:
         return np.full(3, np.nan)
