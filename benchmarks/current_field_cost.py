@@ -7,7 +7,8 @@ field's correction), where the budget is a step of at most 1.3x the uniform curr
     python -m benchmarks.current_field_cost [--steps N] [--repeats R]
 
 The three variants are interleaved repeat by repeat and the best of each is kept, so a
-neighbour's load on the machine hits them alike.
+neighbour's load on the machine hits them alike: many short rounds (12 of 3000 steps by
+default) rather than a few long ones, each variant's best being a round the neighbours spared.
 """
 
 from __future__ import annotations
@@ -90,8 +91,8 @@ def measure(function, drag: str, steps: int, repeats: int) -> dict[str, tuple[fl
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=10000)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--repeats", type=int, default=12)
     args = parser.parse_args()
     print(f"{'what':<12} {'drag':<10} {'variant':<8} {'us/step':>8} {'(CPU)':>8} {'x bare':>7} {'x uniform':>10} {'(CPU)':>7}")
     for name, function in (("mj_step", plant_steps), ("closed loop", loop_steps)):
