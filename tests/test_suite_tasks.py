@@ -10,7 +10,7 @@ from bravo_sim.planning.paths import circular_arc
 from bravo_sim.tasks import suite
 from bravo_sim.tasks.scenarios import geometry
 from bravo_sim.tasks.suite import geometry as suite_geometry
-from bravo_sim.tasks.suite import fish_pickup
+from bravo_sim.tasks.suite import fish_pickup, reach
 from bravo_sim.tasks.suite import tank_task as suite_tasks
 from tests.ik_helpers import solve_tcp
 
@@ -21,13 +21,13 @@ def _start(name, **kwargs):
 
 
 def test_normalized_actions_span_the_actuators_and_raw_actions_are_newton_metres():
-    env, _ = _start("reach")
+    env, _ = _start("reach", action_mode="torque")
     low, high = env.physics.model.actuator_ctrlrange.T
     for action, expected in ((np.ones(7), high), (-np.ones(7), low), (np.zeros(7), (low + high) / 2)):
         env.step(action)
         np.testing.assert_allclose(env.physics.data.ctrl, expected)
     assert env.physics.data.ctrl[6] == pytest.approx(0.25)  # jaw half open at 0
-    raw, _ = _start("reach", raw_actions=True)
+    raw, _ = _start("reach", raw_actions=True, action_mode="torque")
     spec = raw.action_spec()
     np.testing.assert_allclose(spec.maximum[:6], high[:6]) and np.testing.assert_allclose(spec.maximum[6], 0.5)
     raw.step(np.array([10.0, -5.0, 0, 0, 0, 0, 0.4]))
@@ -66,7 +66,7 @@ def test_the_start_pose_is_clear_of_contact_for_many_seeds():
         assert not env.physics.arm_in_contact()
 
 
-def test_reach_reward_is_one_within_the_tolerance_and_at_most_a_quarter_outside():
+def test_reach_reward_is_one_within_the_tolerance_and_each_halving_of_the_distance_pays_outside():
     env, _ = _start("reach")
     physics, task = env.physics, env.task
     q, residual = solve_tcp(task.target)
@@ -74,9 +74,12 @@ def test_reach_reward_is_one_within_the_tolerance_and_at_most_a_quarter_outside(
     with physics.reset_context():
         physics.named.data.qpos[list(bravo_sim.ARM_JOINTS)] = q
     assert task.get_reward(physics) == 1.0
-    for miss in (0.011, 0.03):  # 30 mm earned 0.977 before
+    earned = []
+    for miss in (0.32, 0.16, 0.08, 0.04, 0.02, 0.0101):  # before: 0.203 at 100 mm, 0.240 at 50 mm, 0.250 at 11 mm
         task.target = physics.tcp_position() + np.array([miss, 0.0, 0.0])
-        assert task.get_reward(physics) <= suite_tasks.SHAPING
+        earned.append(task.get_reward(physics))
+    assert 0.0 < earned[0] and earned[-1] < reach.REACH_SHAPING
+    assert min(np.diff(earned)) > 0.05  # every halving is worth a clear step
 
 
 def test_cleaning_target_waits_at_the_circle_start_then_goes_once_round_on_the_planned_circle():
@@ -114,15 +117,17 @@ def test_time_limit_without_success_ends_with_discount_one():
     while not step.last():
         step = env.step(np.zeros(7))
     assert step.discount == 1.0 and not env.task.success
-    assert suite.absorbing_return(3.0, 50, 50, False) == 3.0 and suite.absorbing_return(3.0, 40, 50, True) == 13.0
 
 
-def test_success_is_observable_when_asked():
-    env, first = _start("reach", observe_success=True)
+def test_success_is_observable_when_asked_and_the_episode_goes_on_to_the_time_limit():
+    env, first = _start("reach", observe_success=True, time_limit=0.5)
     assert first.observation["success"][0] == 0.0
     env.task.success = True
-    step = env.step(np.zeros(7))
-    assert step.observation["success"][0] == 1.0 and step.last() and step.discount == 1.0
+    step, n = env.step(np.zeros(7)), 1
+    assert step.observation["success"][0] == 1.0 and not step.last()
+    while not step.last():
+        step, n = env.step(np.zeros(7)), n + 1
+    assert n == 50 and step.discount == 1.0
 
 
 def _geometry(name, seed, global_seed, **kwargs):

@@ -4,9 +4,9 @@
                    [--max-current SPEED] [--fixed-geometry] [--video PATH [--camera NAME]]
 
 Episode i is seeded S + i (the arm's start, the current, the target, the fish's pose, the wall
-patch; ``--fixed-geometry`` keeps the model's fish and patch). Returns count a
-success's remaining steps at reward 1 (the success state is absorbing); ``raw_returns`` are
-the plain sums. Bad input exits 2 with one line; nothing is run.
+patch; ``--fixed-geometry`` keeps the model's fish and patch). Returns are the plain sums of
+the rewards (episodes run to the time limit); the expert commands torques, the baselines act
+in the suite's default action mode. Bad input exits 2 with one line; nothing is run.
 """
 
 from __future__ import annotations

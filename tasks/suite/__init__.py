@@ -7,11 +7,13 @@
         time_step = env.step(env.action_spec().generate_value())
 
 One domain, ``bravo``, three benchmarking tasks (``reach``, ``fish_pickup``,
-``tank_cleaning``): actions in [-1, 1] (six joint torques scaled to the motors' limits, the
-jaw opening to [0, 0.5] rad; ``task_kwargs={"raw_actions": True}`` takes N m and rad), one
-action every 10 ms, rewards in [0, 1], 1 exactly on steps that meet the task's criterion.
-Episodes end on success (discount 1), on the fish leaving the arm's reach or a simulation
-blow-up (discount 0), or at the time limit. Every episode draws, from the task's ``random``
+``tank_cleaning``): actions in [-1, 1] in one of the action modes
+(:mod:`~bravo_sim.tasks.suite.actuation`, ``task_kwargs={"action_mode": ...}``: ``torque``,
+``torque_residual``, ``joint_velocity``, ``joint_position``, the default), six joints then the
+jaws, one action every 10 ms; rewards in [0, 1], 1 exactly on steps that meet the task's
+criterion. Episodes run to the time limit (discount 1; a success does not end them) unless
+the fish leaves the arm's reach or the simulation blows up (discount 0). Gymnasium:
+:mod:`bravo_sim.tasks.gym`. Every episode draws, from the task's ``random``
 only, the arm's start near stowed, the current's speed (up to ``max_current``), horizontal
 direction and turbulence (up to ``max_turbulence``), the reach target, the fish's pose (x, y
 and yaw on the floor, in the arm's reachable region) and the wall patch (angle around the
@@ -43,7 +45,7 @@ from bravo_sim.tasks.suite.tank_cleaning import (  # noqa: E402,F401
 )
 from bravo_sim.tasks.suite.domain import CONTROL_TIMESTEP, DOMAIN, SUITE, UnknownTaskError  # noqa: E402,F401
 from bravo_sim.tasks.suite.physics import Physics  # noqa: E402,F401
-from bravo_sim.tasks.suite.tank_task import absorbing_return  # noqa: E402,F401
+from bravo_sim.tasks.suite.actuation import ACTION_MODES, DEFAULT_ACTION_MODE  # noqa: E402,F401
 
 DEFAULT_TIME_LIMIT = REACH_TIME_LIMIT
 TIME_LIMITS = {"reach": REACH_TIME_LIMIT, "fish_pickup": FISH_PICKUP_TIME_LIMIT, "tank_cleaning": TANK_CLEANING_TIME_LIMIT}
@@ -77,7 +79,7 @@ def load(domain_name: str, task_name: str | None = None, task_kwargs: dict | Non
         task_name: One of :data:`TASKS`.
         task_kwargs: The task's options (``random``, ``time_limit``, ``water``,
             ``max_current`` [m/s], ``max_turbulence``, ``observe_current``,
-            ``observe_success``, ``raw_actions``, ``arm``; fish_pickup: ``fish``, tank_cleaning:
+            ``observe_success``, ``action_mode``, ``raw_actions``, ``arm``; fish_pickup: ``fish``, tank_cleaning:
             ``patch``, both: ``random_geometry``). Also ``pixels`` (a camera name or id), which
             adds the ``pixels`` observation through dm_control's pixels wrapper, with
             ``pixel_size`` (height, width) [pixels] (default 240 x 320) and ``pixels_only``

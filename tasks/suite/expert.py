@@ -5,7 +5,8 @@ it reads the observation (joint angles and velocities, jaw opening, where the ta
 fish is), plans with :class:`bravo_sim.tasks.scenarios.plans.Planner` (IK branch search, OMPL
 collision-free motions, TOPP-RA timing), tracks the plan with inverse dynamics plus the disturbance observer
 on the *nominal* controller model (10 g per link off, drag x1.25, current unknown), and
-answers with the normalized action. It keeps its own clock from the episode's first step.
+answers with the normalized torque: it drives the tasks in ``action_mode="torque"``
+(:attr:`Expert.action_mode`). It keeps its own clock from the episode's first step.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from bravo_sim.arm.arms import arm_parameters
 from bravo_sim.controllers.factory import make_controller
 from bravo_sim.controllers.models import controller_model
 from bravo_sim.controllers.protocol import Controller
+from bravo_sim.controllers.servo_limits import ServoLimits
 from bravo_sim.errors import BravoSimError
 from bravo_sim import scene
 from bravo_sim.names import DEFAULT_ARM
@@ -129,6 +131,9 @@ class Expert:
         arm: The arm it drives (``bravo_sim.ARMS``): its planner and controller model.
     """
 
+    action_mode = "torque"
+    """The action mode its actions are in (``task_kwargs={"action_mode": Expert.action_mode}``)."""
+
     def __init__(self, task: str, control_timestep: float = suite.CONTROL_TIMESTEP, model: str = "nominal",
                  observer: bool = True, arm: str = DEFAULT_ARM):
         if task not in suite.TASKS:
@@ -139,6 +144,7 @@ class Expert:
         self.limits = model.actuator_ctrlrange[index.actuators, 1].copy()
         self.controller: Controller = make_controller("robust" if observer else "idc", model, control_timestep, self.limits)
         self._q, self._qd, self._torque = np.zeros(6), np.zeros(6), np.zeros(6)
+        self._speed_limits = np.array([hi for _, hi in ServoLimits.for_arm(arm).velocity[:6]])  # the observation's scale
         self._step = self.controller.fast_step(self._q, self._qd, self._torque)
         self._rows = np.zeros((1, 6))
         self._jaw = np.zeros(1)
@@ -172,7 +178,7 @@ class Expert:
             self._begin(observation)
         k = min(self._k, len(self._rows) - 1)
         self._q[:] = observation["joint_angles"]
-        self._qd[:] = observation["joint_velocities"]
+        np.multiply(observation["joint_velocities"], self._speed_limits, self._qd)
         opening = float(observation["jaw_opening"][0])
         self.controller.set_jaw(np.array([opening, opening]))
         self._step(self._rows[k])
@@ -217,29 +223,30 @@ def run_episodes(task: str, policy: str, episodes: int = 10, seed: int = 0, task
     """Run ``episodes`` episodes of ``policy`` on ``task``, episode i seeded ``seed + i``.
 
     ``on_step(env, time_step)`` is called at every step, ``on_episode(i, return, success,
-    steps)`` as each episode ends (progress for the caller).
+    steps)`` as each episode ends (progress for the caller). The expert runs in its
+    :attr:`Expert.action_mode`, ``random`` and ``zero`` in ``task_kwargs``' (default the suite's).
 
     Returns:
-        JSON-ready: task, policy, episodes, seed, success_rate, mean_return, returns (each
-        with a success's remaining steps at reward 1, see
-        :func:`bravo_sim.tasks.suite.absorbing_return`), raw_returns (plain sums),
-        successes, steps, geometry (per episode: the fish's [x m, y m, yaw rad] or the patch's
+        JSON-ready: task, policy, action_mode, episodes, seed, success_rate, mean_return,
+        returns (the plain sums of the rewards: episodes run to the time limit), successes, steps, geometry (per episode: the fish's [x m, y m, yaw rad] or the patch's
         [angle rad, height m, radius m], None for reach), and the stepping rate with the policy
         acting (its planning included) [steps/s].
     """
     import time
 
-    returns, raw, successes, steps, geometry = [], [], [], [], []
+    returns, successes, steps, geometry = [], [], [], []
     elapsed = 0.0
     expert = None
+    task_kwargs = dict(task_kwargs or {})
+    if policy == "expert":
+        task_kwargs["action_mode"] = Expert.action_mode
     for i in range(episodes):
-        env = suite.load("bravo", task, task_kwargs={**(task_kwargs or {}), "random": seed + i})
+        env = suite.load("bravo", task, task_kwargs={**task_kwargs, "random": seed + i})
         if policy == "expert":
             expert = expert or Expert(task, env.control_timestep(), arm=env.task.arm)
             act = expert
         else:
             act = make_policy(policy, task, env, seed + i)
-        limit = int(round(env.task.time_limit / env.control_timestep()))
         time_step = env.reset()
         total, n = 0.0, 0
         started = time.perf_counter()
@@ -253,8 +260,7 @@ def run_episodes(task: str, policy: str, episodes: int = 10, seed: int = 0, task
                 on_step(env, time_step)
         elapsed += time.perf_counter() - started
         success = bool(env.task.success)
-        returns.append(suite.absorbing_return(total, n, limit, success))
-        raw.append(total)
+        returns.append(total)
         successes.append(success)
         steps.append(n)
         geometry.append(_geometry(env.task))
@@ -263,12 +269,12 @@ def run_episodes(task: str, policy: str, episodes: int = 10, seed: int = 0, task
     return {
         "task": task,
         "policy": policy,
+        "action_mode": env.task.action_mode if episodes else task_kwargs.get("action_mode", suite.DEFAULT_ACTION_MODE),
         "episodes": episodes,
         "seed": seed,
         "success_rate": float(np.mean(successes)) if episodes else 0.0,
         "mean_return": float(np.mean(returns)) if episodes else 0.0,
         "returns": [float(r) for r in returns],
-        "raw_returns": [float(r) for r in raw],
         "successes": successes,
         "steps": steps,
         "geometry": geometry,

@@ -12,7 +12,8 @@ from bravo_sim.names import DEFAULT_ARM
 import bravo_sim.tasks.suite.geometry as suite_geometry
 from bravo_sim.tasks.suite.domain import SUITE, environment
 from bravo_sim.tasks.suite.physics import Physics
-from bravo_sim.tasks.suite.tank_task import SHAPING, TankTask, shaped
+from bravo_sim.tasks.suite.shaping import closeness
+from bravo_sim.tasks.suite.tank_task import TankTask
 
 ARM_REACH = 0.925
 """[m] Farthest the tcp gets from link 1's origin (forward kinematics over random
@@ -23,6 +24,9 @@ FISH_LIFT = 0.05
 """[m] ... and lifted this far (the case study's criterion)."""
 FISH_HOLD = 0.5
 """[s] Held and lifted for this long: success."""
+FISH_SHAPING = 0.25
+"""Largest reward of a step that misses the criterion: a hover over the fish or a grasp that
+does not lift earns far less than a pickup held to the time limit."""
 FISH_PICKUP_TIME_LIMIT = 22.0
 """[s] Fish pickup episode: the planned pickups of 140 random reachable fish lift the fish
 by 18.1 s at the latest (the fixed fish's by 16 s)."""
@@ -83,7 +87,7 @@ class FishPickup(TankTask):
         distance = self.tool_error(physics)
         held = float(distance < FISH_HELD_DISTANCE and np.all(physics.fish_contacts()))
         lifted = float(rewards.tolerance(self._lift(physics), bounds=(FISH_LIFT, np.inf), margin=FISH_LIFT, sigmoid="linear"))
-        return 0.4 * shaped(distance, 0.2) + 0.3 * SHAPING * held * (1.0 + lifted)
+        return FISH_SHAPING * (0.4 * closeness(distance, FISH_HELD_DISTANCE, 0.2) + 0.3 * held * (1.0 + lifted))
 
     def phase(self, physics: Physics) -> str:
         if self.success:

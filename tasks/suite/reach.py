@@ -10,7 +10,8 @@ import numpy as np
 
 from bravo_sim.tasks.suite.domain import SUITE, environment
 from bravo_sim.tasks.suite.physics import Physics
-from bravo_sim.tasks.suite.tank_task import TankTask, shaped
+from bravo_sim.tasks.suite.shaping import closeness
+from bravo_sim.tasks.suite.tank_task import TankTask
 
 TARGET_VOLUME = ((0.30, -0.25, -0.30), (0.55, 0.35, 0.20))
 """[m] Box (min, max corner) the reach targets are drawn from: in front of the base, above
@@ -19,9 +20,22 @@ REACH_TOLERANCE = 0.01
 """[m] Reach succeeds with the tcp this close to the target..."""
 REACH_HOLD = 0.3
 """[s] ... for this long without a break."""
+REACH_SHAPING = 0.9
+"""Reward of a step just outside the tolerance (1 inside)."""
+REACH_NEAR, REACH_FAR = 0.01, 0.1
+"""[m] The shaping's two margins past the tolerance (:func:`~bravo_sim.tasks.suite.shaping.closeness`):
+the short one pays the last centimetres, the long one the way there from across the working volume."""
 REACH_TIME_LIMIT = 15.0
 """[s] Reach episode: the expert's collision-free move from stowed (straight, or through the
 pick's via point round the vehicle) arrives within 9 s."""
+
+
+def reach_reward(distance: float) -> float:
+    """Reward per step with the tcp ``distance`` [m] from the target: 1 within the tolerance,
+    below :data:`REACH_SHAPING` outside, each halving of the distance worth a clear step (README's table)."""
+    if distance <= REACH_TOLERANCE:
+        return 1.0
+    return REACH_SHAPING * closeness(distance - REACH_TOLERANCE, REACH_NEAR, REACH_FAR)
 
 
 class Reach(TankTask):
@@ -50,8 +64,7 @@ class Reach(TankTask):
         return self.tool_error(physics) <= REACH_TOLERANCE
 
     def get_reward(self, physics: Physics) -> float:
-        error = self.tool_error(physics)
-        return 1.0 if error <= REACH_TOLERANCE else shaped(error - REACH_TOLERANCE, 0.3)
+        return reach_reward(self.tool_error(physics))
 
     def phase(self, physics: Physics) -> str:
         return "success" if self.success else "reach"

@@ -15,7 +15,8 @@ from bravo_sim.tasks.scenarios.geometry import WallPatch, circle_basis
 import bravo_sim.tasks.suite.geometry as suite_geometry
 from bravo_sim.tasks.suite.domain import SUITE, environment
 from bravo_sim.tasks.suite.physics import Physics
-from bravo_sim.tasks.suite.tank_task import TankTask, shaped
+from bravo_sim.tasks.suite.shaping import closeness
+from bravo_sim.tasks.suite.tank_task import TankTask
 
 CLEANING_TOLERANCE = 0.005
 """[m] The tcp must stay this close to the moving target all the way round (the case study's 5 mm)."""
@@ -30,6 +31,9 @@ CIRCLE_TIME = 20.0
 """[s] Then it goes once round the circle, rest to rest (quintic in angle: peak tool speed
 0.118 m/s on the largest, 0.20 m circle; the time-optimal circles of random patches take
 up to 13.8 s)."""
+CLEANING_SHAPING = 0.25
+"""Largest reward of a step off the circle's tolerance: a controller that misses the 5 mm
+earns far less than one on the circle all the way round."""
 TANK_CLEANING_TIME_LIMIT = APPROACH_TIME + CIRCLE_TIME
 """[s] Tank cleaning episode: the approach, then one turn."""
 
@@ -122,10 +126,10 @@ class TankCleaning(TankTask):
         error = max(0.0, self.tool_error(physics) - CLEANING_TOLERANCE)
         axis = float(rewards.tolerance(self._axis_error(physics), bounds=(0.0, CLEANING_AXIS_TOLERANCE), margin=0.5))
         if not self._circling(physics):
-            return 0.2 * shaped(error, 0.3) * axis  # the approach: a little shaping only
+            return 0.2 * CLEANING_SHAPING * closeness(error, 0.03, 0.3) * axis  # the approach: a little shaping only
         if self._on_circle(physics):
             return 1.0
-        return shaped(error, 0.03) * axis
+        return CLEANING_SHAPING * closeness(error, CLEANING_TOLERANCE, 0.03) * axis
 
     def phase(self, physics: Physics) -> str:
         if self.success:

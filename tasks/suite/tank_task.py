@@ -1,13 +1,14 @@
 """The suite's common ground: :class:`TankTask`, the base of every task (a start near stowed,
-a random current, normalized actions, success and termination), and the rewards' shaping.
+a random current, the action modes, success and termination).
 
-Every task gives reward 1 on a step that meets its success criterion at the criterion's
-own tolerance and at most :data:`SHAPING` on any other step (shaping towards it), so that
-over the time limit a controller that meets the criterion out-earns one that comes close. A success ends
-the episode with discount 1 (success is absorbing: see :func:`absorbing_return`); the fish
-leaving the arm's reach and a simulation blow-up end it with discount 0. The tasks:
-:mod:`~bravo_sim.tasks.suite.reach`, :mod:`~bravo_sim.tasks.suite.fish_pickup`,
-:mod:`~bravo_sim.tasks.suite.tank_cleaning`.
+Episodes run to the time limit, as dm_control's: a success does not end one (the task goes on
+paying 1 per step while its criterion holds), so the plain sum of the rewards is the return that
+ranks policies. The fish leaving the arm's reach and a simulation blow-up end an episode with
+discount 0. Every reward is in [0, 1]: 1 on a step that meets the task's criterion, the task's
+shaping (:mod:`~bravo_sim.tasks.suite.shaping`) below 1 on any other. Observations are on one
+scale: angles [rad], positions and displacements [m], joint velocities as a fraction of their
+limit (1.57 rad/s). The tasks: :mod:`~bravo_sim.tasks.suite.reach`,
+:mod:`~bravo_sim.tasks.suite.fish_pickup`, :mod:`~bravo_sim.tasks.suite.tank_cleaning`.
 """
 
 from __future__ import annotations
@@ -17,11 +18,12 @@ import collections
 import numpy as np
 from dm_control import mujoco
 from dm_control.suite import base
-from dm_control.utils import rewards
 from dm_env import specs
 
 import bravo_sim
+from bravo_sim.controllers.servo_limits import ServoLimits
 from bravo_sim.names import DEFAULT_ARM
+from bravo_sim.tasks.suite.actuation import ACTION_MODES, DEFAULT_ACTION_MODE, Actuation, make_actuation
 from bravo_sim.tasks.suite.domain import CONTROL_TIMESTEP
 from bravo_sim.tasks.suite.physics import Physics
 from bravo_sim.limits import TURBULENCE_TIME
@@ -31,13 +33,10 @@ CURRENT_UPDATE = 0.02
 """[s] A turbulent current changes every 20 ms (as in ``bravo-sim run``)."""
 START_SPREAD = 0.05
 """[rad] Each joint starts up to this far from the stowed pose (uniform), clear of contact."""
-SHAPING = 0.25
-"""Largest reward of a step that misses the task's criterion: below the share of the time
-limit the expert spends meeting it (>= 0.37 in every task), so near misses rank below success."""
 
 
 class TankTask(base.Task):
-    """Common ground: a start near stowed, a random current, normalized actions, success.
+    """Common ground: a start near stowed, a random current, the action modes, success.
 
     Args:
         time_limit: Episode length [s] (the current is pre-sampled for it).
@@ -45,17 +44,29 @@ class TankTask(base.Task):
         max_turbulence: Largest turbulence intensity drawn (std per axis / mean speed).
         observe_current: Add ``current`` [m/s] to the observation (a real arm does not know it).
         observe_success: Add ``success`` (1.0 once the episode has met its criterion).
-        raw_actions: Actions in the actuators' own units (6 torques [N m], jaw opening
-            [rad]) instead of [-1, 1].
+        raw_actions: With ``action_mode="torque"``: actions in the actuators' own units (6
+            torques [N m], jaw opening [rad]) instead of [-1, 1].
         random: Seed or ``numpy.random.RandomState``: the only source of randomness.
         arm: One of ``bravo_sim.ARMS`` (the environment loads that arm's tank).
+        action_mode: One of :data:`~bravo_sim.tasks.suite.actuation.ACTION_MODES` (default
+            :data:`~bravo_sim.tasks.suite.actuation.DEFAULT_ACTION_MODE`).
     """
 
     def __init__(self, time_limit: float, max_current: float = 0.4, max_turbulence: float = 0.2,
                  observe_current: bool = False, observe_success: bool = False, raw_actions: bool = False, random=None,
-                 arm: str = DEFAULT_ARM):
+                 arm: str = DEFAULT_ARM, action_mode: str = DEFAULT_ACTION_MODE):
         if arm not in bravo_sim.ARMS:
             raise bravo_sim.UnknownNameError("arm", arm, bravo_sim.ARMS)
+        if action_mode not in ACTION_MODES:
+            raise bravo_sim.UnknownNameError("action mode", action_mode, ACTION_MODES)
+        if raw_actions and action_mode != "torque":
+            raise bravo_sim.InvalidArgumentError(f"raw_actions needs action_mode 'torque', got {action_mode!r}")
+        self.action_mode = action_mode
+        """How actions drive the arm (:mod:`~bravo_sim.tasks.suite.actuation`)."""
+        self.actuation: Actuation | None = None
+        """The action mode bound to the physics (made at the first episode)."""
+        self._speed_limits = np.array([hi for _, hi in ServoLimits.for_arm(arm).velocity[:6]])
+        self._actuated: Physics | None = None
         self.arm = arm
         """The arm simulated (``bravo_sim.ARMS``)."""
         if not 0.0 <= max_current <= 2.0:
@@ -79,13 +90,9 @@ class TankTask(base.Task):
         return specs.BoundedArray(raw.shape, np.float64, -np.ones(raw.shape), np.ones(raw.shape), name=raw.name)
 
     def before_step(self, action, physics: Physics) -> None:
-        action = np.asarray(action, dtype=np.float64)
-        if not self._raw_actions:
-            low, high = physics.model.actuator_ctrlrange.T
-            action = low + 0.5 * (np.clip(action, -1.0, 1.0) + 1.0) * (high - low)
         index = min(int(physics.data.time / CURRENT_UPDATE + 1e-9), len(self._currents) - 1)
         physics.model.ptr.opt.wind[:] = self._currents[index]
-        physics.set_control(action)
+        self.actuation.apply(action, physics)
 
     # Episodes.
     def initialize_episode(self, physics: Physics) -> None:
@@ -103,6 +110,10 @@ class TankTask(base.Task):
             if not physics.arm_in_contact():
                 break
         self._draw_current(physics)
+        if self.actuation is None or self._actuated is not physics:
+            water = bool(physics.model.opt.density > 0)
+            self.actuation, self._actuated = make_actuation(self.action_mode, physics, self.arm, water, self._raw_actions), physics
+        self.actuation.reset(physics)
         self.success = False
         self._streak = 0.0
         super().initialize_episode(physics)
@@ -148,16 +159,15 @@ class TankTask(base.Task):
     def get_termination(self, physics: Physics) -> float | None:
         if physics.diverged() or self.failed(physics):
             return 0.0
-        if self.success:
-            return 1.0
-        return None
+        return None  # a success goes on to the time limit (dm_control's Environment ends it there, discount 1)
 
     # Observations.
     def common_observation(self, physics: Physics) -> collections.OrderedDict:
-        """What every task observes: the arm's joints and jaw, the tcp and the tool's axis."""
+        """What every task observes: the arm's joint angles [rad] and velocities (a fraction of
+        their limit, 1.57 rad/s), the jaw opening [rad], the tcp [m] and the tool's axis (unit)."""
         obs = collections.OrderedDict()
         obs["joint_angles"] = physics.joint_angles()
-        obs["joint_velocities"] = physics.joint_velocities()
+        obs["joint_velocities"] = physics.joint_velocities() / self._speed_limits
         obs["jaw_opening"] = np.array([physics.jaw_opening()])
         obs["tcp_position"] = physics.tcp_position()
         obs["tool_axis"] = physics.tool_axis()
@@ -179,20 +189,3 @@ class TankTask(base.Task):
         """[m] The tcp's distance from where the task wants it now."""
         raise NotImplementedError
 
-
-def shaped(distance: float, margin: float) -> float:
-    """:data:`SHAPING` at zero distance past the tolerance, a tenth of it at ``margin`` past it (Gaussian)."""
-    return SHAPING * float(rewards.tolerance(distance, bounds=(0.0, 0.0), margin=margin, sigmoid="gaussian", value_at_margin=0.1))
-
-
-def absorbing_return(rewards_so_far: float, steps: int, step_limit: int, success: bool) -> float:
-    """An episode's return counting a success as absorbing: each step of the time limit left
-    after a successful end earns 1 (what discount 1 at a successful end bootstraps to).
-
-    Args:
-        rewards_so_far: Sum of the episode's rewards.
-        steps: Steps taken.
-        step_limit: Steps in the time limit.
-        success: Whether the episode ended on success.
-    """
-    return rewards_so_far + (max(0, step_limit - steps) if success else 0)
