@@ -31,12 +31,14 @@ EVAL_SEED = 10000
 """Evaluation episodes are seeded from here: the training episodes' seeds come from SB3's seed."""
 
 
-def _make(task: str, mode: str | None):
+def _make(task: str, mode: str | None, control_timestep: float | None = None):
     import gymnasium
 
     import bravo_sim.tasks.gym  # noqa: F401 (registers the ids)
 
     kwargs = {} if mode is None else {"task_kwargs": {"action_mode": mode}}
+    if control_timestep is not None:
+        kwargs["environment_kwargs"] = {"control_timestep": control_timestep}
     return gymnasium.make(bravo_sim.tasks.gym.ENV_IDS[task], **kwargs)
 
 
@@ -58,7 +60,7 @@ def evaluate(model, normalizer, env, episodes: int) -> tuple[float, float, float
 
 
 def train(task: str, mode: str | None, seed: int, steps: int, eval_every: int, eval_episodes: int,
-          out: pathlib.Path = CSV) -> None:
+          out: pathlib.Path = CSV, control_timestep: float | None = None) -> None:
     """One PPO run, its evaluations appended to ``out`` (CSV) as they come."""
     import torch
     from stable_baselines3 import PPO
@@ -66,9 +68,9 @@ def train(task: str, mode: str | None, seed: int, steps: int, eval_every: int, e
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     torch.set_num_threads(1)
-    venv = VecNormalize(DummyVecEnv([lambda: Monitor(_make(task, mode))]))
+    venv = VecNormalize(DummyVecEnv([lambda: Monitor(_make(task, mode, control_timestep))]))
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
-    eval_env = _make(task, mode)
+    eval_env = _make(task, mode, control_timestep)
     action_mode = eval_env.unwrapped.env.task.action_mode
     wall, cpu = time.perf_counter(), time.process_time()
     done = 0
@@ -141,6 +143,7 @@ def main() -> None:
     run.add_argument("--eval-every", type=int, default=50_000)
     run.add_argument("--eval-episodes", type=int, default=10)
     run.add_argument("--csv", type=pathlib.Path, default=CSV)
+    run.add_argument("--control-timestep", type=float, default=None, help="[s] default: the suite's")
     shown = sub.add_parser("report")
     shown.add_argument("--csv", type=pathlib.Path, default=CSV)
     args = parser.parse_args()
@@ -149,7 +152,7 @@ def main() -> None:
         return
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     for seed in args.seeds:
-        train(args.task, args.action_mode, seed, args.steps, args.eval_every, args.eval_episodes, args.csv)
+        train(args.task, args.action_mode, seed, args.steps, args.eval_every, args.eval_episodes, args.csv, args.control_timestep)
 
 
 if __name__ == "__main__":

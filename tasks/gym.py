@@ -26,6 +26,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
+import bravo_sim
 from bravo_sim.tasks import suite
 from bravo_sim.tasks.outputs.video import camera_id
 
@@ -40,6 +41,7 @@ class BravoEnv(gymnasium.Env):
         task: One of :data:`bravo_sim.tasks.suite.TASKS`.
         task_kwargs: The task's options (:func:`bravo_sim.tasks.suite.load`: ``action_mode``,
             ``max_current``, ...; not ``random``: seed through ``reset(seed=)``).
+        environment_kwargs: For dm_control's ``Environment`` (``control_timestep`` [s]).
         render_mode: None or ``"rgb_array"``.
         camera: The camera :meth:`render` shows (name or id).
         render_size: (height, width) [pixels] of a rendered frame.
@@ -48,13 +50,15 @@ class BravoEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": round(1.0 / suite.CONTROL_TIMESTEP)}
 
     def __init__(self, task: str = "reach", task_kwargs: dict | None = None, render_mode: str | None = None,
-                 camera: str | int = "tank_view", render_size: tuple[int, int] = suite.PIXEL_SIZE):
+                 camera: str | int = "tank_view", render_size: tuple[int, int] = suite.PIXEL_SIZE,
+                 environment_kwargs: dict | None = None):
         task_kwargs = dict(task_kwargs or {})
         if "random" in task_kwargs:
-            raise suite.UnknownTaskError("task_kwargs 'random' is not an option here: seed with reset(seed=...)")
+            raise bravo_sim.InvalidArgumentError("task_kwargs 'random' is not an option here: seed with reset(seed=...)")
         if render_mode not in (None, "rgb_array"):
-            raise suite.UnknownTaskError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
-        self.env = suite.load(task, task_kwargs=task_kwargs)
+            raise bravo_sim.InvalidArgumentError(f"unknown render_mode {render_mode!r}; valid: None, 'rgb_array'")
+        self.env = suite.load(task, task_kwargs=task_kwargs, environment_kwargs=environment_kwargs)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.env.control_timestep())}
         self.render_mode, self._size = render_mode, tuple(render_size)
         self._camera = camera_id(self.env.physics.model.ptr, camera) if render_mode else -1
         spec = self.env.observation_spec()

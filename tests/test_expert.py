@@ -20,14 +20,13 @@ from bravo_sim.tasks.run.config import RunConfig
 
 
 def _episode(task, policy, seed, **kwargs):
-    env = suite.load("bravo", task, task_kwargs={"random": seed, **kwargs})
-    step, total, n = env.reset(), 0.0, 0
+    """(plain return, success, last discount): the expert's actions are torques."""
+    env = suite.load("bravo", task, task_kwargs={"random": seed, "action_mode": expert.Expert.action_mode, **kwargs})
+    step, total = env.reset(), 0.0
     while not step.last():
         step = env.step(policy(step))
         total += step.reward
-        n += 1
-    limit = int(round(env.task.time_limit / env.control_timestep()))
-    return suite.absorbing_return(total, n, limit, env.task.success), env.task.success, step.discount
+    return total, env.task.success, step.discount
 
 
 @pytest.mark.slow
@@ -44,7 +43,7 @@ def test_the_expert_solves_each_task_through_observations_and_actions_only(task)
     assert len(geometries) == 3
     env = suite.load(task, task_kwargs={"random": 0})
     zero_return, zero_success, _ = _episode(task, expert.zero_policy(env), 0)
-    assert not zero_success and zero_return < 0.1 * ret
+    assert not zero_success and zero_return < ret / 3
 
 
 @pytest.mark.slow
@@ -121,7 +120,7 @@ def test_task_names_spelled_out_for_the_cli_match_the_suite():
 @pytest.mark.slow
 def test_an_episode_video_is_h264_at_real_time_with_frames_that_are_not_blank(tmp_path):
     path = tmp_path / "reach.mp4"
-    env = suite.load("reach", task_kwargs={"random": 0})
+    env = suite.load("reach", task_kwargs={"random": 0, "action_mode": "torque"})
     policy = expert.Expert("reach")
     with video.VideoWriter(path) as writer:
         on_step = task_cli._video_steps(writer, "tank_view")

@@ -21,7 +21,7 @@ def test_random_actions_keep_the_fingers_within_their_range(task):
     low, high = bravo_sim.arm.parameters.JAW_RANGE
     worst = 0.0
     for episode in range(3):
-        env = suite.load("bravo", task, task_kwargs={"random": episode})
+        env = suite.load("bravo", task, task_kwargs={"random": episode, "action_mode": "torque"})  # the flailing arm
         rng, spec = np.random.default_rng(episode), env.action_spec()
         time_step = env.reset()
         while not time_step.last():

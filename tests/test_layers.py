@@ -123,7 +123,7 @@ LAYERS = (
     ("bravo_sim.tasks.run",),  # one run: request, loop, metrics
     ("bravo_sim.tasks.outputs",),  # plots, video, progress
     ("bravo_sim.tasks.serve",),  # the simulated arm served over Reach's protocol
-    ("bravo_sim.tasks.suite", "bravo_sim.tasks.sweep"),  # the dm_control suite; batch runs
+    ("bravo_sim.tasks.suite", "bravo_sim.tasks.gym", "bravo_sim.tasks.sweep"),  # the dm_control suite, as Gymnasium envs; batch runs
     ("bravo_sim.tasks.studies",),  # reach map, water demo, bench
     ("bravo_sim.tasks.cli", "bravo_sim.tasks"),  # the command line
 )

@@ -27,7 +27,9 @@ class UnknownTaskError(BravoSimError, ValueError):
 def environment(task_class: type, time_limit: float, random, water: bool, environment_kwargs: dict | None,
                 task_kwargs: dict) -> control.Environment:
     """The environment of a new ``task_class(time_limit, random=random, **task_kwargs)`` in the
-    tank, with or without water (no water: no current either).
+    tank, with or without water (no water: no current either), one action every
+    :data:`CONTROL_TIMESTEP` unless ``environment_kwargs`` has a ``control_timestep`` [s] (a
+    whole number of physics steps), as dm_control's suite takes it.
 
     Args:
         task_class: A :class:`~bravo_sim.tasks.suite.tank_task.TankTask`.
@@ -41,5 +43,4 @@ def environment(task_class: type, time_limit: float, random, water: bool, enviro
         task_kwargs = {**task_kwargs, "max_current": 0.0}
     task = task_class(time_limit, random=random, **task_kwargs)
     physics = Physics.tank(water=water, arm=task.arm)
-    return control.Environment(physics, task, time_limit=time_limit, control_timestep=CONTROL_TIMESTEP,
-                               **(environment_kwargs or {}))
+    return control.Environment(physics, task, time_limit=time_limit, **{"control_timestep": CONTROL_TIMESTEP, **(environment_kwargs or {})})

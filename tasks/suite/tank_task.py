@@ -24,7 +24,6 @@ import bravo_sim
 from bravo_sim.controllers.servo_limits import ServoLimits
 from bravo_sim.names import DEFAULT_ARM
 from bravo_sim.tasks.suite.actuation import ACTION_MODES, DEFAULT_ACTION_MODE, Actuation, make_actuation
-from bravo_sim.tasks.suite.domain import CONTROL_TIMESTEP
 from bravo_sim.tasks.suite.physics import Physics
 from bravo_sim.limits import TURBULENCE_TIME
 from bravo_sim.water.turbulence import turbulent_current
@@ -115,7 +114,7 @@ class TankTask(base.Task):
             self.actuation, self._actuated = make_actuation(self.action_mode, physics, self.arm, water, self._raw_actions), physics
         self.actuation.reset(physics)
         self.success = False
-        self._streak = 0.0
+        self._streak, self._last_time = 0.0, 0.0
         super().initialize_episode(physics)
 
     def draw_scene(self) -> None:
@@ -145,11 +144,13 @@ class TankTask(base.Task):
     """[s] How long the criterion must hold without a break for success."""
 
     def after_step(self, physics: Physics) -> None:
+        now = physics.data.time
         if self.meets_criterion(physics):
-            self._streak += CONTROL_TIMESTEP
+            self._streak += now - self._last_time  # the control step, whatever the environment's
             self.success = self.success or self._streak >= self.hold_time - 1e-9
         else:
             self._streak = 0.0
+        self._last_time = now
         super().after_step(physics)
 
     def failed(self, physics: Physics) -> bool:
