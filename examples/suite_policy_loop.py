@@ -15,7 +15,7 @@ from bravo_sim.tasks.suite.expert import Expert
 def episode(task: str, seed: int, make_policy) -> tuple[float, bool]:
     """One episode of ``task`` seeded ``seed``; returns (return, success)."""
     # The expert's actions are torques: both policies act in the torque mode (the suite's default
-    # is joint_position, see bravo_sim.tasks.suite.actuation).
+    # is torque_residual, see bravo_sim.tasks.suite.actuation).
     env = suite.load("bravo", task, task_kwargs={"random": seed, "action_mode": Expert.action_mode})
     act = make_policy(task, env)
     time_step = env.reset()

@@ -9,7 +9,7 @@
 One domain, ``bravo``, three benchmarking tasks (``reach``, ``fish_pickup``,
 ``tank_cleaning``): actions in [-1, 1] in one of the action modes
 (:mod:`~bravo_sim.tasks.suite.actuation`, ``task_kwargs={"action_mode": ...}``: ``torque``,
-``torque_residual``, ``joint_velocity``, ``joint_position``, the default), six joints then the
+``torque_residual``, ``joint_velocity``, ``joint_position``; default ``torque_residual``), six joints then the
 jaws, one action every 10 ms; rewards in [0, 1], 1 exactly on steps that meet the task's
 criterion. Episodes run to the time limit (discount 1; a success does not end them) unless
 the fish leaves the arm's reach or the simulation blows up (discount 0). Gymnasium:
