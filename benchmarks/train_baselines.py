@@ -9,8 +9,8 @@ seeds 10000.. so never a training episode's, observations normalized with the tr
 statistics frozen), and appends one row per evaluation to ``docs/baselines.csv``: task, action
 mode, seed, env steps, wall and CPU time since the run began [s], success rate, mean plain
 return, median final distance [m]. ``report`` draws the learning curves (success rate and return
-against env steps, one line per seed) into ``docs/baselines_<task>.png`` and prints the markdown
-table of each run's last evaluation. Needs the ``rl`` extra (``pip install torch`` from the CPU
+against env steps, one line per seed) into ``docs/<csv name>_<task>.png`` and prints the
+markdown table of each run's last evaluation. Needs the ``rl`` extra (``pip install torch`` from the CPU
 index first, then ``pip install -e .[rl]``).
 """
 
@@ -104,10 +104,13 @@ def report(path: pathlib.Path = CSV) -> str:
 
     rows = _rows(path)
     runs: dict[tuple[str, str, str], list[dict]] = {}
-    for row in rows:
-        runs.setdefault((row["task"], row["action_mode"], row["seed"]), []).append(row)
+    for row in rows:  # a control_timestep_s column (the mode trials') tells the runs apart by it too
+        mode = row["action_mode"] + (f" @ {1000 * float(row['control_timestep_s']):g} ms" if "control_timestep_s" in row else "")
+        runs.setdefault((row["task"], mode, row["seed"]), []).append(row)
+    for rows_of_run in runs.values():
+        rows_of_run.sort(key=lambda r: int(r["env_steps"]))
     for task in sorted({key[0] for key in runs}):
-        fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.6))
+        fig, (left, right, far) = plt.subplots(1, 3, figsize=(14, 3.8))
         for (t, mode, seed), run in sorted(runs.items()):
             if t != task:
                 continue
@@ -115,11 +118,13 @@ def report(path: pathlib.Path = CSV) -> str:
             label = f"{mode}, seed {seed}"
             left.plot(x, [100 * float(r["success_rate"]) for r in run], marker=".", label=label)
             right.plot(x, [float(r["mean_return"]) for r in run], marker=".", label=label)
+            far.plot(x, [1000 * float(r["median_distance_m"]) for r in run], marker=".", label=label)
         left.set(xlabel="env steps [thousands]", ylabel="success [%] (deterministic)", ylim=(-5, 105), title=f"{task}: success")
         right.set(xlabel="env steps [thousands]", ylabel="plain return", title=f"{task}: return")
+        far.set(xlabel="env steps [thousands]", ylabel="median final distance [mm]", yscale="log", title=f"{task}: where episodes end")
         left.legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(DOCS / f"baselines_{task}.png", dpi=90)
+        fig.savefig(DOCS / f"{path.stem}_{task}.png", dpi=90)
         plt.close(fig)
     lines = ["| task | action mode | seed | env steps | wall time | success | mean return | median final distance |",
              "|---|---|---|---:|---:|---:|---:|---:|"]
@@ -127,7 +132,9 @@ def report(path: pathlib.Path = CSV) -> str:
         best = max(run, key=lambda r: float(r["success_rate"]))
         last = run[-1]
         lines.append(f"| {task} | {mode} | {seed} | {int(last['env_steps']):,} | {float(last['wall_s']) / 60:.0f} min | "
-                     f"{float(last['success_rate']):.0%} (best {float(best['success_rate']):.0%} at {int(best['env_steps']):,}) | "
+                     f"{float(last['success_rate']):.0%}"
+                     + (f" (best {float(best['success_rate']):.0%} at {int(best['env_steps']):,})" if float(best["success_rate"]) > float(last["success_rate"]) else "")
+                     + " | "
                      f"{float(last['mean_return']):.0f} | {1000 * float(last['median_distance_m']):.0f} mm |")
     return "\n".join(lines)
 
