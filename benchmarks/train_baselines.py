@@ -26,7 +26,7 @@ import numpy as np
 
 DOCS = pathlib.Path(__file__).resolve().parent.parent / "docs"
 CSV = DOCS / "baselines.csv"
-FIELDS = ("task", "action_mode", "seed", "env_steps", "wall_s", "cpu_s", "success_rate", "mean_return", "median_distance_m")
+FIELDS = ("task", "action_mode", "control_timestep_s", "seed", "env_steps", "wall_s", "cpu_s", "success_rate", "mean_return", "median_distance_m")
 EVAL_SEED = 10000
 """Evaluation episodes are seeded from here: the training episodes' seeds come from SB3's seed."""
 
@@ -71,7 +71,7 @@ def train(task: str, mode: str | None, seed: int, steps: int, eval_every: int, e
     venv = VecNormalize(DummyVecEnv([lambda: Monitor(_make(task, mode, control_timestep))]))
     model = PPO("MlpPolicy", venv, seed=seed, device="cpu", verbose=0)
     eval_env = _make(task, mode, control_timestep)
-    action_mode = eval_env.unwrapped.env.task.action_mode
+    action_mode, period = eval_env.unwrapped.env.task.action_mode, eval_env.unwrapped.env.control_timestep()
     wall, cpu = time.perf_counter(), time.process_time()
     done = 0
     while done < steps:
@@ -79,7 +79,7 @@ def train(task: str, mode: str | None, seed: int, steps: int, eval_every: int, e
         model.learn(chunk, reset_num_timesteps=False)
         done += chunk
         success, ret, distance = evaluate(model, venv, eval_env, eval_episodes)
-        row = dict(zip(FIELDS, (task, action_mode, seed, model.num_timesteps, round(time.perf_counter() - wall, 1),
+        row = dict(zip(FIELDS, (task, action_mode, period, seed, model.num_timesteps, round(time.perf_counter() - wall, 1),
                                 round(time.process_time() - cpu, 1), success, round(ret, 2), round(distance, 4))))
         print(row, flush=True)
         new = not out.exists()

@@ -127,7 +127,7 @@ def test_success_is_observable_when_asked_and_the_episode_goes_on_to_the_time_li
     assert step.observation["success"][0] == 1.0 and not step.last()
     while not step.last():
         step, n = env.step(np.zeros(7)), n + 1
-    assert n == 50 and step.discount == 1.0
+    assert n == round(0.5 / env.control_timestep()) and step.discount == 1.0
 
 
 def _geometry(name, seed, global_seed, **kwargs):

@@ -70,10 +70,10 @@ def main(args: argparse.Namespace) -> int:
     writer = video.VideoWriter(args.video) if args.video else None
     on_step = None
     from bravo_sim.tasks.outputs.progress import Progress
-    from bravo_sim.tasks.suite import CONTROL_TIMESTEP, TIME_LIMITS
+    from bravo_sim.tasks.suite import CONTROL_TIMESTEPS, TIME_LIMITS
 
     # On stderr, so that stdout keeps the episodes' lines and the JSON (an episode may end early).
-    progress = Progress(args.episodes * int(round(TIME_LIMITS[args.task] / CONTROL_TIMESTEP)), "step",
+    progress = Progress(args.episodes * int(round(TIME_LIMITS[args.task] / CONTROL_TIMESTEPS[args.task])), "step",
                         f"{args.task} / {args.policy}, {args.episodes} episode(s)" + (" with video" if writer is not None else ""))
     try:
         if writer is not None:

@@ -10,7 +10,7 @@ One domain, ``bravo``, three benchmarking tasks (``reach``, ``fish_pickup``,
 ``tank_cleaning``): actions in [-1, 1] in one of the action modes
 (:mod:`~bravo_sim.tasks.suite.actuation`, ``task_kwargs={"action_mode": ...}``: ``torque``,
 ``torque_residual``, ``joint_velocity``, ``joint_position``; default ``torque_residual``), six joints then the
-jaws, one action every 10 ms; rewards in [0, 1], 1 exactly on steps that meet the task's
+jaws, one action every 10 ms (reach: 20 ms); rewards in [0, 1], 1 exactly on steps that meet the task's
 criterion. Episodes run to the time limit (discount 1; a success does not end them) unless
 the fish leaves the arm's reach or the simulation blows up (discount 0). Gymnasium:
 :mod:`bravo_sim.tasks.gym`. Every episode draws, from the task's ``random``
@@ -38,7 +38,7 @@ choose_gl_backend()  # before dm_control picks its renderer: EGL or OSMesa witho
 from dm_control.rl import control  # noqa: E402 (after the backend is chosen)
 
 # Importing a task's module adds its tasks to SUITE; in this order they are listed (keep it).
-from bravo_sim.tasks.suite.reach import REACH_TIME_LIMIT, Reach  # noqa: E402,F401 (the suite's API)
+from bravo_sim.tasks.suite.reach import REACH_CONTROL_TIMESTEP, REACH_TIME_LIMIT, Reach  # noqa: E402,F401 (the suite's API)
 from bravo_sim.tasks.suite.fish_pickup import FISH_PICKUP_TIME_LIMIT, FishPickup  # noqa: E402,F401
 from bravo_sim.tasks.suite.tank_cleaning import (  # noqa: E402,F401
     APPROACH_TIME, CIRCLE_TIME, TANK_CLEANING_TIME_LIMIT, TankCleaning,
@@ -50,6 +50,8 @@ from bravo_sim.tasks.suite.actuation import ACTION_MODES, DEFAULT_ACTION_MODE  #
 DEFAULT_TIME_LIMIT = REACH_TIME_LIMIT
 TIME_LIMITS = {"reach": REACH_TIME_LIMIT, "fish_pickup": FISH_PICKUP_TIME_LIMIT, "tank_cleaning": TANK_CLEANING_TIME_LIMIT}
 """[s] Each task's default episode length."""
+CONTROL_TIMESTEPS = {"reach": REACH_CONTROL_TIMESTEP, "fish_pickup": CONTROL_TIMESTEP, "tank_cleaning": CONTROL_TIMESTEP}
+"""[s] Each task's default action period (``environment_kwargs={"control_timestep": ...}`` changes it)."""
 PIXEL_SIZE = (240, 320)
 """[pixels] (height, width) of the ``pixels`` observation."""
 

@@ -37,10 +37,11 @@ ACTION_MODES = ("torque", "torque_residual", "joint_velocity", "joint_position")
 """The action modes (``task_kwargs={"action_mode": ...}``)."""
 DEFAULT_ACTION_MODE = "torque_residual"
 """The suite's default, from PPO (SB3 defaults, VecNormalize) on ``reach`` in each mode
-(benchmarks/train_baselines.py, README "Reinforcement learning"): in ``torque_residual`` the
-deterministic policy's final distance fell from 310 mm to 61 mm in 160k env steps, while in
-``joint_position`` and ``joint_velocity`` it was still 340 and 770 mm at 41k (no better than at
-20k), at 2.3 times the CPU per step (the servos' Python). At 10 ms a step, one setpoint moves a
+(benchmarks/train_baselines.py, docs/baselines_modes.csv; all at 10 ms a step): in
+``torque_residual`` the deterministic policy's median final distance was 110 and 171 mm (two
+seeds) at 51k env steps and 37 and 60 mm at 154k, while in ``joint_position`` and
+``joint_velocity`` it was still 337 and 772 mm at 41k (no better than at 20k), at 2.3 times the
+CPU per step (the servos' Python). At 10 ms a step, one setpoint moves a
 servo's profiled move (accelerations of 0.29 to 0.79 rad/s^2) too little for PPO's one-second
 horizon to credit it, while a torque acts at once; zero action holding the arm spares the
 policy learning gravity and buoyancy first, which plain ``torque`` makes it do."""

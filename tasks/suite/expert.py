@@ -134,11 +134,12 @@ class Expert:
     action_mode = "torque"
     """The action mode its actions are in (``task_kwargs={"action_mode": Expert.action_mode}``)."""
 
-    def __init__(self, task: str, control_timestep: float = suite.CONTROL_TIMESTEP, model: str = "nominal",
+    def __init__(self, task: str, control_timestep: float | None = None, model: str = "nominal",
                  observer: bool = True, arm: str = DEFAULT_ARM):
         if task not in suite.TASKS:
             raise suite.UnknownTaskError(f"unknown task {task!r}; valid: {', '.join(suite.TASKS)}")
-        self.task, self.dt, self.arm = task, control_timestep, arm
+        self.task, self.arm = task, arm
+        self.dt = suite.CONTROL_TIMESTEPS[task] if control_timestep is None else control_timestep
         model = controller_model(model, arm=arm)
         index = bravo_sim.ArmIndex.of(model)
         self.limits = model.actuator_ctrlrange[index.actuators, 1].copy()

@@ -25,6 +25,12 @@ REACH_SHAPING = 0.9
 REACH_NEAR, REACH_FAR = 0.01, 0.1
 """[m] The shaping's two margins past the tolerance (:func:`~bravo_sim.tasks.suite.shaping.closeness`):
 the short one pays the last centimetres, the long one the way there from across the working volume."""
+REACH_CONTROL_TIMESTEP = 0.02
+"""[s] One action every 20 ms (ten physics steps), as dm_control's reacher: PPO (SB3 defaults,
+VecNormalize) ended its deterministic episodes a median 47 mm from the target after 51k env
+steps at 20 ms against 110 and 171 mm (two seeds) at 10 ms, and 10 ms plateaued near 40 to 60 mm
+by 154k (docs/baselines_modes.csv): with gamma 0.99 an agent looks ~100 steps ahead, 2 s here,
+about the time a move across the working volume takes. The expert solves it at either rate."""
 REACH_TIME_LIMIT = 15.0
 """[s] Reach episode: the expert's collision-free move from stowed (straight, or through the
 pick's via point round the vehicle) arrives within 9 s."""
@@ -73,4 +79,5 @@ class Reach(TankTask):
 @SUITE.add("benchmarking")
 def reach(time_limit=REACH_TIME_LIMIT, random=None, water=True, environment_kwargs=None, **task_kwargs):
     """Reach a random target and hold it there (10 mm, 0.3 s) in a random current."""
+    environment_kwargs = {"control_timestep": REACH_CONTROL_TIMESTEP, **(environment_kwargs or {})}
     return environment(Reach, time_limit, random, water, environment_kwargs, task_kwargs)
