@@ -2,9 +2,10 @@
 
 * ``torque``: joint torques scaled to the motors' limits, the jaw opening to [0, 0.5] rad
   (``raw_actions``: N m and rad). Zero action is zero torque: the arm sags.
-* ``torque_residual``: the same torques added to the holding torque against gravity and
-  buoyancy at the pose of the step (``mj_inverse`` of the still-water model of the arm at zero
-  velocity and acceleration): zero action holds the arm up (the current still pushes it).
+* ``torque_residual``: torques of up to :data:`RESIDUAL_RANGE` of the motors' limits added to
+  the holding torque against gravity and buoyancy at the pose of the step (``mj_inverse`` of the
+  still-water model of the arm at zero velocity and acceleration): zero action holds the arm up
+  (the current still pushes it).
 * ``joint_velocity``: velocity setpoints, a fraction of each joint's velocity limit
   (1.57 rad/s; the jaws' push rod 0.067 m/s), run by the arm's servos in their velocity mode.
 * ``joint_position``: position setpoints across each joint's range (the jaws' travel), run by
@@ -33,6 +34,13 @@ from bravo_sim.arm.arms import arm_parameters
 from bravo_sim.controllers.servo_limits import ServoLimits
 from bravo_sim.tasks.suite.physics import Physics
 
+RESIDUAL_RANGE = 0.2
+"""The residual torque's range in ``torque_residual``, a fraction of each motor's limit (the sum
+is clipped at the limit): the expert's reaches need at most 13.5 % beyond the holding torque
+(99 % of their steps under 2 %, the current up to 0.4 m/s included). The full range made an
+agent's first exploration (SB3's Gaussian, std 1) spin the joints at a median 12.6 rad/s and
+throw the tcp 0.6 m in 2 s (4.5 rad/s at 0.2): the arm seldom stayed near the target long enough
+to learn the last centimetres (PPO's final distance stalled near 45 mm, docs/baselines_modes.csv)."""
 ACTION_MODES = ("torque", "torque_residual", "joint_velocity", "joint_position")
 """The action modes (``task_kwargs={"action_mode": ...}``)."""
 DEFAULT_ACTION_MODE = "torque_residual"
@@ -102,7 +110,7 @@ class ResidualTorque(Actuation):
         views = own.views(self._data)
         self._q, self._jaw = views.q, views.jaw
         self._hold = self._data.qfrc_inverse[own.dof_slice]
-        self._high = physics.model.actuator_ctrlrange[:6, 1].copy()
+        self._high = RESIDUAL_RANGE * physics.model.actuator_ctrlrange[:6, 1]
         self._plant = physics.ids.arm
 
     def holding_torque(self, physics: Physics) -> np.ndarray:
