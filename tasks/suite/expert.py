@@ -124,7 +124,7 @@ class Expert:
 
     Args:
         task: One of :data:`bravo_sim.tasks.suite.TASKS`.
-        control_timestep: The environment's action period [s].
+        control_timestep: The environment's action period [s] (None: the task's default, :data:`bravo_sim.tasks.suite.CONTROL_TIMESTEPS`).
         model: The controller's model of the arm (``nominal``; ``dry``, a land-arm
             controller, with ``observer=False`` is a weaker baseline).
         observer: Add the disturbance observer (False: plain inverse dynamics).
@@ -143,7 +143,7 @@ class Expert:
         model = controller_model(model, arm=arm)
         index = bravo_sim.ArmIndex.of(model)
         self.limits = model.actuator_ctrlrange[index.actuators, 1].copy()
-        self.controller: Controller = make_controller("robust" if observer else "idc", model, control_timestep, self.limits)
+        self.controller: Controller = make_controller("robust" if observer else "idc", model, self.dt, self.limits)
         self._q, self._qd, self._torque = np.zeros(6), np.zeros(6), np.zeros(6)
         self._speed_limits = np.array([hi for _, hi in ServoLimits.for_arm(arm).velocity[:6]])  # the observation's scale
         self._step = self.controller.fast_step(self._q, self._qd, self._torque)
