@@ -95,6 +95,14 @@ def _rows(path: pathlib.Path) -> list[dict]:
         return list(csv.DictReader(f))
 
 
+def _first(run: list[dict], rate: float) -> str:
+    """When an evaluation of ``run`` first reached success ``rate``: env steps and wall time."""
+    for row in run:
+        if float(row["success_rate"]) >= rate:
+            return f"{int(row['env_steps']):,} steps, {float(row['wall_s']) / 60:.0f} min"
+    return "not yet"
+
+
 def report(path: pathlib.Path = CSV) -> str:
     """The learning curves' PNGs and the markdown table of each run's last evaluation."""
     import matplotlib
@@ -126,16 +134,16 @@ def report(path: pathlib.Path = CSV) -> str:
         fig.tight_layout()
         fig.savefig(DOCS / f"{path.stem}_{task}.png", dpi=90)
         plt.close(fig)
-    lines = ["| task | action mode | seed | env steps | wall time | success | mean return | median final distance |",
-             "|---|---|---|---:|---:|---:|---:|---:|"]
+    lines = ["| task | action mode | seed | env steps | wall (CPU) time | success | mean return | median final distance | first >= 80 % |",
+             "|---|---|---|---:|---:|---:|---:|---:|---|"]
     for (task, mode, seed), run in sorted(runs.items()):
         best = max(run, key=lambda r: float(r["success_rate"]))
         last = run[-1]
-        lines.append(f"| {task} | {mode} | {seed} | {int(last['env_steps']):,} | {float(last['wall_s']) / 60:.0f} min | "
+        lines.append(f"| {task} | {mode} | {seed} | {int(last['env_steps']):,} | {float(last['wall_s']) / 60:.0f} ({float(last['cpu_s']) / 60:.0f}) min | "
                      f"{float(last['success_rate']):.0%}"
                      + (f" (best {float(best['success_rate']):.0%} at {int(best['env_steps']):,})" if float(best["success_rate"]) > float(last["success_rate"]) else "")
                      + " | "
-                     f"{float(last['mean_return']):.0f} | {1000 * float(last['median_distance_m']):.0f} mm |")
+                     f"{float(last['mean_return']):.0f} | {1000 * float(last['median_distance_m']):.0f} mm | {_first(run, 0.8)} |")
     return "\n".join(lines)
 
 

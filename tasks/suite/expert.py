@@ -124,7 +124,8 @@ class Expert:
 
     Args:
         task: One of :data:`bravo_sim.tasks.suite.TASKS`.
-        control_timestep: The environment's action period [s] (None: the task's default, :data:`bravo_sim.tasks.suite.CONTROL_TIMESTEPS`).
+        control_timestep: The environment's action period [s] (None: the task's default,
+            :data:`bravo_sim.tasks.suite.CONTROL_TIMESTEPS`).
         model: The controller's model of the arm (``nominal``; ``dry``, a land-arm
             controller, with ``observer=False`` is a weaker baseline).
         observer: Add the disturbance observer (False: plain inverse dynamics).
