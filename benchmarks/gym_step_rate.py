@@ -2,8 +2,8 @@
 
     python -m benchmarks.gym_step_rate [--steps 3000] [--modes torque joint_position]
 
-Per action mode, side by side in this process: the bare physics of one control step (5
-``mj_step`` of the tank scene), the dm_control task's step, ``gymnasium.make("bravo_sim/Reach-v0")``'s
+Per action mode, side by side in this process: the bare physics of one control step (reach's
+20 ms: 10 ``mj_step`` of the tank scene), the dm_control task's step, ``gymnasium.make("bravo_sim/Reach-v0")``'s
 step (1 env), and ``gymnasium.make_vec(..., num_envs=2, vectorization_mode="async")``: 2 envs in
 subprocesses (env steps counted per env: a vector step is 2). Wall and CPU time; the vector's CPU
 time is this process's only (the workers' is not counted), so its wall rate is the one to read.
@@ -40,7 +40,8 @@ def measure(mode: str, steps: int) -> dict[str, tuple[float, float]]:
     dm = suite.load("reach", task_kwargs={**kwargs, "random": 0})
     dm.reset()
     model, data = dm.physics.model.ptr, dm.physics.data.ptr
-    out = {"bare mj_step x5": _rate(lambda: mujoco.mj_step(model, data, 5), steps)}
+    nstep = int(round(dm.control_timestep() / model.opt.timestep))
+    out = {f"bare mj_step x{nstep}": _rate(lambda: mujoco.mj_step(model, data, nstep), steps)}
     dm.reset()
     k = iter(range(10**9))
 
@@ -76,7 +77,7 @@ def main() -> None:
     print("|---|---|---:|---:|---:|")
     for mode in args.modes:
         rates = measure(mode, args.steps)
-        bare = rates["bare mj_step x5"][0]
+        bare = next(iter(rates.values()))[0]
         for what, (wall, cpu) in rates.items():
             print(f"| {mode} | {what} | {wall:.0f} | {cpu:.0f} | {wall / bare:.2f} |", flush=True)
 
