@@ -52,7 +52,9 @@ seeds) at 51k env steps and 37 and 60 mm at 154k, while in ``joint_position`` an
 CPU per step (the servos' Python). At 10 ms a step, one setpoint moves a
 servo's profiled move (accelerations of 0.29 to 0.79 rad/s^2) too little for PPO's one-second
 horizon to credit it, while a torque acts at once; zero action holding the arm spares the
-policy learning gravity and buoyancy first, which plain ``torque`` makes it do."""
+policy learning gravity and buoyancy first, which plain ``torque`` makes it do. With the
+residual's range cut to :data:`RESIDUAL_RANGE` and reach's 20 ms period, PPO meets reach's
+criterion on >= 80 % of held-out episodes within 500k env steps (README, "Reinforcement learning")."""
 
 
 class Actuation:
