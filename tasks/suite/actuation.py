@@ -70,7 +70,7 @@ class Actuation:
     def __init__(self, physics: Physics, raw: bool = False):
         self.raw = raw
         low, high = physics.model.actuator_ctrlrange.T.copy()
-        self._low, self._span = low, high - low
+        self._low, self._top, self._span = low, high, high - low
         self._scaled = np.zeros(len(low))
 
     def normalized(self, action) -> np.ndarray:
@@ -128,7 +128,7 @@ class ResidualTorque(Actuation):
         ctrl = physics.data.ptr.ctrl
         np.multiply(a[:6], self._high, ctrl[:6])
         ctrl[:6] += self.holding_torque(physics)
-        np.clip(ctrl, self._low, self._low + self._span, out=ctrl)
+        np.clip(ctrl, self._low, self._top, out=ctrl)
         ctrl[6] = self._low[6] + 0.5 * (a[6] + 1.0) * self._span[6]
 
 
