@@ -130,6 +130,7 @@ def report(path: pathlib.Path = CSV) -> str:
         left.set(xlabel="env steps [thousands]", ylabel="success [%] (deterministic)", ylim=(-5, 105), title=f"{task}: success")
         right.set(xlabel="env steps [thousands]", ylabel="plain return", title=f"{task}: return")
         far.set(xlabel="env steps [thousands]", ylabel="median final distance [mm]", yscale="log", title=f"{task}: where episodes end")
+        left.axhline(80, color="grey", linestyle=":", linewidth=1)  # the done-when bar of issue 17
         left.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(DOCS / f"{path.stem}_{task}.png", dpi=90)
