@@ -126,7 +126,7 @@ def test_an_episode_video_is_h264_at_real_time_with_frames_that_are_not_blank(tm
         on_step = task_cli._video_steps(writer, "tank_view")
         step = env.reset()
         on_step(env, step)
-        for _ in range(40):  # 0.4 s: 10 frames at 25 fps
+        for _ in range(round(0.4 / env.control_timestep())):  # 0.4 s: 10 frames at 25 fps
             step = env.step(policy(step))
             on_step(env, step)
     assert writer.frames == 11
