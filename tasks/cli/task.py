@@ -4,9 +4,9 @@
                    [--max-current SPEED] [--fixed-geometry] [--video PATH [--camera NAME]]
 
 Episode i is seeded S + i (the arm's start, the current, the target, the fish's pose, the wall
-patch; ``--fixed-geometry`` keeps the model's fish and patch). Returns count a
-success's remaining steps at reward 1 (the success state is absorbing); ``raw_returns`` are
-the plain sums. Bad input exits 2 with one line; nothing is run.
+patch; ``--fixed-geometry`` keeps the model's fish and patch). Returns are the plain sums of
+the rewards (episodes run to the time limit); the expert commands torques, the baselines act
+in the suite's default action mode. Bad input exits 2 with one line; nothing is run.
 """
 
 from __future__ import annotations
@@ -70,10 +70,10 @@ def main(args: argparse.Namespace) -> int:
     writer = video.VideoWriter(args.video) if args.video else None
     on_step = None
     from bravo_sim.tasks.outputs.progress import Progress
-    from bravo_sim.tasks.suite import CONTROL_TIMESTEP, TIME_LIMITS
+    from bravo_sim.tasks.suite import CONTROL_TIMESTEPS, TIME_LIMITS
 
     # On stderr, so that stdout keeps the episodes' lines and the JSON (an episode may end early).
-    progress = Progress(args.episodes * int(round(TIME_LIMITS[args.task] / CONTROL_TIMESTEP)), "step",
+    progress = Progress(args.episodes * int(round(TIME_LIMITS[args.task] / CONTROL_TIMESTEPS[args.task])), "step",
                         f"{args.task} / {args.policy}, {args.episodes} episode(s)" + (" with video" if writer is not None else ""))
     try:
         if writer is not None:
