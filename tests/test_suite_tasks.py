@@ -251,3 +251,35 @@ def test_the_time_limits_fit_the_plans_of_drawn_fish_and_patches():
         patch = suite_geometry.draw_patch(np.random.RandomState(seed))
         plan = planner.plan("tank_cleaning", patch=patch)
         assert plan.phases[0].start < suite.APPROACH_TIME - 0.5, (seed, patch, plan.phases[0].start)
+
+
+def test_in_the_tank_s_flow_each_episode_draws_a_wall_speed_and_observes_the_flow_at_the_tcp():
+    observed = {}
+    for seed in (5, 5, 6):
+        env, first = _start("reach", random=seed, observe_current=True, current_field="ras", max_turbulence=0.0, max_current=0.5)
+        task, physics = env.task, env.physics
+        field = task.forcing.field
+        assert field.kind == "ras" and 0.0 <= field.speed <= 0.5
+        steps = [env.step(np.zeros(7)) for _ in range(30)]
+        tcp = physics.tcp_position()
+        expected = field.velocity(tcp)[0]  # the field itself at where the tcp is now (a tick ago at most)
+        np.testing.assert_allclose(steps[-1].observation["current"], expected, atol=2e-3 * max(field.speed, 0.1))
+        assert np.linalg.norm(physics.model.opt.wind - field.velocity([[0.0, 0.0, 0.0]])[0]) < 1e-12  # the wind: the base's flow
+        if field.speed > 0.05:
+            assert np.abs(physics.data.qfrc_applied).max() > 0  # the links' local flow beyond the base's
+        observed.setdefault(seed, []).append(np.array([s.observation["current"] for s in steps]))
+    np.testing.assert_array_equal(*observed[5])  # from the task's random only
+    assert not np.allclose(observed[5][0], observed[6][0])
+    with pytest.raises(bravo_sim.UnknownNameError, match="uniform, ras, grid"):
+        suite.load("reach", task_kwargs={"current_field": "vortex"})
+    with pytest.raises(bravo_sim.InvalidArgumentError, match="field_file"):
+        suite.load("reach", task_kwargs={"current_field": "grid"})
+
+
+def test_a_uniform_current_field_is_the_default_mujoco_wind_alone_no_forcing():
+    runs = []
+    for kwargs in ({}, {"current_field": "uniform"}):
+        env, first = _start("reach", random=11, observe_current=True, **kwargs)
+        runs.append(np.array([env.step(np.full(7, 0.1)).observation["current"] for _ in range(20)]))
+        assert env.task.forcing is None
+    np.testing.assert_array_equal(*runs)

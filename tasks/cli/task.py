@@ -34,6 +34,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     task.add_argument("--seed", type=seed, default=0, help="seed of the first episode (default 0)")
     task.add_argument("--max-current", type=float, default=None, metavar="SPEED",
                       help="largest mean current drawn [m/s] (default the task's, 0.4)")
+    task.add_argument("--current-field", choices=("uniform", "ras"), default="uniform",
+                      help="uniform (default: one current everywhere) or ras (the tank's rotational flow, the drawn speed its wall speed)")
     task.add_argument("--fixed-geometry", action="store_true",
                       help="fish_pickup, tank_cleaning: the model's fish pose or wall patch instead of one drawn each episode")
     task.add_argument("--video", type=path, default=None, metavar="PATH", help="write an MP4 of the episodes")
@@ -80,6 +82,8 @@ def main(args: argparse.Namespace) -> int:
             on_step = _video_steps(writer, args.camera)
         kwargs = {} if args.max_current is None else {"max_current": args.max_current}
         kwargs["arm"] = args.arm
+        if args.current_field != "uniform":
+            kwargs["current_field"] = args.current_field
         if args.fixed_geometry:
             kwargs["random_geometry"] = False
         report = expert.run_episodes(args.task, args.policy, args.episodes, args.seed, kwargs, _counting(on_step, progress),

@@ -80,7 +80,7 @@ def load(domain_name: str, task_name: str | None = None, task_kwargs: dict | Non
         domain_name: ``"bravo"`` (or a task name, with ``task_name`` None).
         task_name: One of :data:`TASKS`.
         task_kwargs: The task's options (``random``, ``time_limit``, ``water``,
-            ``max_current`` [m/s], ``max_turbulence``, ``observe_current``,
+            ``max_current`` [m/s], ``max_turbulence``, ``current_field``, ``field_file``, ``observe_current``,
             ``observe_success``, ``action_mode``, ``raw_actions``, ``arm``; fish_pickup: ``fish``, tank_cleaning:
             ``patch``, both: ``random_geometry``). Also ``pixels`` (a camera name or id), which
             adds the ``pixels`` observation through dm_control's pixels wrapper, with

@@ -22,7 +22,8 @@ from dm_env import specs
 
 import bravo_sim
 from bravo_sim.controllers.servo_limits import ServoLimits
-from bravo_sim.names import DEFAULT_ARM
+from bravo_sim.flow.forcing import relative_fluctuation
+from bravo_sim.names import CURRENT_FIELD_NAMES, DEFAULT_ARM, DEFAULT_CURRENT_FIELD
 from bravo_sim.tasks.suite.actuation import ACTION_MODES, DEFAULT_ACTION_MODE, Actuation, make_actuation
 from bravo_sim.tasks.suite.physics import Physics
 from bravo_sim.limits import TURBULENCE_TIME
@@ -41,7 +42,8 @@ class TankTask(base.Task):
         time_limit: Episode length [s] (the current is pre-sampled for it).
         max_current: Largest mean current speed drawn [m/s] (0..2).
         max_turbulence: Largest turbulence intensity drawn (std per axis / mean speed).
-        observe_current: Add ``current`` [m/s] to the observation (a real arm does not know it).
+        observe_current: Add ``current`` [m/s] to the observation (a real arm does not know it):
+            the water's velocity at the tcp.
         observe_success: Add ``success`` (1.0 once the episode has met its criterion).
         raw_actions: With ``action_mode="torque"``: actions in the actuators' own units (6
             torques [N m], jaw opening [rad]) instead of [-1, 1].
@@ -49,17 +51,34 @@ class TankTask(base.Task):
         arm: One of ``bravo_sim.ARMS`` (the environment loads that arm's tank).
         action_mode: One of :data:`~bravo_sim.tasks.suite.actuation.ACTION_MODES` (default
             :data:`~bravo_sim.tasks.suite.actuation.DEFAULT_ACTION_MODE`).
+        current_field: One of :data:`bravo_sim.names.CURRENT_FIELD_NAMES`: ``uniform`` (one
+            current everywhere: a drawn speed and horizontal heading), ``ras`` (the tank's
+            rotational flow, :func:`bravo_sim.current_field`: the drawn speed its wall speed, the
+            heading's sign its sense of rotation; each link feels the flow where it is), or
+            ``grid`` (the flow of ``field_file``; the drawn speed is not used).
+        field_file: The grid field's CSV or NPZ file (``grid`` only).
     """
 
     def __init__(self, time_limit: float, max_current: float = 0.4, max_turbulence: float = 0.2,
                  observe_current: bool = False, observe_success: bool = False, raw_actions: bool = False, random=None,
-                 arm: str = DEFAULT_ARM, action_mode: str = DEFAULT_ACTION_MODE):
+                 arm: str = DEFAULT_ARM, action_mode: str = DEFAULT_ACTION_MODE, current_field: str = DEFAULT_CURRENT_FIELD,
+                 field_file: str | None = None):
         if arm not in bravo_sim.ARMS:
             raise bravo_sim.UnknownNameError("arm", arm, bravo_sim.ARMS)
         if action_mode not in ACTION_MODES:
             raise bravo_sim.UnknownNameError("action mode", action_mode, ACTION_MODES)
         if raw_actions and action_mode != "torque":
             raise bravo_sim.InvalidArgumentError(f"raw_actions needs action_mode 'torque', got {action_mode!r}")
+        if current_field not in CURRENT_FIELD_NAMES:
+            raise bravo_sim.UnknownNameError("current field", current_field, CURRENT_FIELD_NAMES)
+        if (current_field == "grid") != (field_file is not None):
+            raise bravo_sim.InvalidArgumentError("current_field 'grid' takes its velocities from field_file, and only it takes one")
+        self._grid = bravo_sim.current_field("grid", path=field_file) if current_field == "grid" else None
+        self.current_field = current_field
+        """The current's kind (:data:`bravo_sim.names.CURRENT_FIELD_NAMES`)."""
+        self.forcing: bravo_sim.FieldForcing | None = None
+        """This episode's current-field forcing (None: a uniform current, MuJoCo's wind)."""
+        self._tick, self._last_tick = -1, 0
         self.action_mode = action_mode
         """How actions drive the arm (:mod:`~bravo_sim.tasks.suite.actuation`)."""
         self.actuation: Actuation | None = None
@@ -89,8 +108,12 @@ class TankTask(base.Task):
         return specs.BoundedArray(raw.shape, np.float64, -np.ones(raw.shape), np.ones(raw.shape), name=raw.name)
 
     def before_step(self, action, physics: Physics) -> None:
-        index = min(int(physics.data.time / CURRENT_UPDATE + 1e-9), len(self._currents) - 1)
-        physics.model.ptr.opt.wind[:] = self._currents[index]
+        index = min(int(physics.data.time / CURRENT_UPDATE + 1e-9), self._last_tick)
+        if self.forcing is None:
+            physics.model.ptr.opt.wind[:] = self._currents[index]
+        elif index != self._tick:  # the field's forcing once a tick, as a run's
+            self.forcing.update(index)
+            self._tick = index
         self.actuation.apply(action, physics)
 
     # Episodes.
@@ -125,15 +148,29 @@ class TankTask(base.Task):
 
     def _draw_current(self, physics: Physics) -> None:
         samples = int(np.ceil(self._time_limit / CURRENT_UPDATE)) + 2
-        if physics.model.opt.density > 0 and self._max_current > 0:
+        self.forcing, self._tick, self._currents = None, 0, np.zeros((1, 3))
+        water = physics.model.opt.density > 0
+        if water and self._max_current > 0:
             speed = self.random.uniform(0.0, self._max_current)
             heading = self.random.uniform(-np.pi, np.pi)
             intensity = self.random.uniform(0.0, self._max_turbulence)
-            mean = speed * np.array([np.cos(heading), np.sin(heading), 0.0])
-            self._currents = turbulent_current(mean, intensity, TURBULENCE_TIME, CURRENT_UPDATE, samples, self.random)
-        else:
-            self._currents = np.zeros((1, 3))
-        physics.model.ptr.opt.wind[:] = self._currents[0]
+            if self.current_field == "uniform":
+                mean = speed * np.array([np.cos(heading), np.sin(heading), 0.0])
+                self._currents = turbulent_current(mean, intensity, TURBULENCE_TIME, CURRENT_UPDATE, samples, self.random)
+            else:
+                field = self._grid or bravo_sim.current_field("ras", speed=speed, clockwise=bool(heading < 0))
+                self._start_forcing(physics, field, intensity, samples)
+        elif water and self._grid is not None:
+            self._start_forcing(physics, self._grid, 0.0, samples)
+        self._last_tick = len(self._currents) - 1 if self.forcing is None else samples - 1
+        if self.forcing is None:
+            physics.model.ptr.opt.wind[:] = self._currents[0]
+
+    def _start_forcing(self, physics: Physics, field, intensity: float, samples: int) -> None:
+        fluctuation = relative_fluctuation(intensity, TURBULENCE_TIME, CURRENT_UPDATE, samples, self.random) if intensity > 0 else None
+        self.forcing = bravo_sim.FieldForcing(physics.model.ptr, physics.data.ptr, field, fluctuation,
+                                              sites=(physics.model.ptr.site(bravo_sim.TCP_SITE).id,))
+        self.forcing.update(0)
 
     # Success and termination.
     def meets_criterion(self, physics: Physics) -> bool:
@@ -177,7 +214,7 @@ class TankTask(base.Task):
     def finish_observation(self, physics: Physics, obs: collections.OrderedDict) -> collections.OrderedDict:
         """``obs`` with what the options add last (``current``, ``success``)."""
         if self._observe_current:
-            obs["current"] = physics.current()
+            obs["current"] = physics.current() if self.forcing is None else self.forcing.site_flow[0].copy()
         if self._observe_success:
             obs["success"] = np.array([float(self.success)])
         return obs
