@@ -52,7 +52,9 @@ seeds) at 51k env steps and 37 and 60 mm at 154k, while in ``joint_position`` an
 CPU per step (the servos' Python). At 10 ms a step, one setpoint moves a
 servo's profiled move (accelerations of 0.29 to 0.79 rad/s^2) too little for PPO's one-second
 horizon to credit it, while a torque acts at once; zero action holding the arm spares the
-policy learning gravity and buoyancy first, which plain ``torque`` makes it do."""
+policy learning gravity and buoyancy first, which plain ``torque`` makes it do. With the
+residual's range cut to :data:`RESIDUAL_RANGE` and reach's 20 ms period, PPO meets reach's
+criterion on >= 80 % of held-out episodes within 500k env steps (README, "Reinforcement learning")."""
 
 
 class Actuation:
@@ -68,7 +70,7 @@ class Actuation:
     def __init__(self, physics: Physics, raw: bool = False):
         self.raw = raw
         low, high = physics.model.actuator_ctrlrange.T.copy()
-        self._low, self._span = low, high - low
+        self._low, self._top, self._span = low, high, high - low
         self._scaled = np.zeros(len(low))
 
     def normalized(self, action) -> np.ndarray:
@@ -126,7 +128,7 @@ class ResidualTorque(Actuation):
         ctrl = physics.data.ptr.ctrl
         np.multiply(a[:6], self._high, ctrl[:6])
         ctrl[:6] += self.holding_torque(physics)
-        np.clip(ctrl, self._low, self._low + self._span, out=ctrl)
+        np.clip(ctrl, self._low, self._top, out=ctrl)
         ctrl[6] = self._low[6] + 0.5 * (a[6] + 1.0) * self._span[6]
 
 
