@@ -76,5 +76,8 @@ def test_the_task_command_says_how_far_it_is_on_stderr(capsys, monkeypatch):
     assert cli.main(["task", "reach", "--policy", "zero", "--episodes", "1", "--max-current", "0"]) == 0
     captured = capsys.readouterr()
     told = [line for line in captured.err.splitlines() if line.startswith("bravo-sim: reach / zero, 1 episode(s):")]
-    assert len(told) > 100 and told[-1].split(": ")[-1].startswith("1500/1500 steps (100%)")
+    from bravo_sim.tasks.suite import CONTROL_TIMESTEPS, TIME_LIMITS
+
+    steps = round(TIME_LIMITS["reach"] / CONTROL_TIMESTEPS["reach"])  # 15 s at reach's 20 ms
+    assert len(told) > 100 and told[-1].split(": ")[-1].startswith(f"{steps}/{steps} steps (100%)")
     assert not any("steps (" in line for line in captured.out.splitlines())  # stdout: the episodes and the summary only
