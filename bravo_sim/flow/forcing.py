@@ -133,7 +133,6 @@ class FieldForcing:
         body = np.where(self._is_geom, m.geom_bodyid[ids] if g else 0, ids)
         # Element e's frame: a geom's, or a box body's inertia frame. Positions and frames are
         # gathered from one flat table each, geoms first.
-        self._geom_ids, self._body_ids = self.geoms, self.bodies
         self._points = np.zeros((e + s + 1, 3))
         """Where the field is evaluated: the elements, the sites, the reference point."""
         self._points[-1] = REFERENCE_POINT
@@ -247,7 +246,7 @@ class FieldForcing:
         np.copyto(rel[:, :, 1], world_vel[:, :3])  # w
         np.matmul(rel, self._rot, out=self._probe_velocity)  # into the elements' frames: R^T x as rows x R
         self.probe.evaluate()
-        wrench, diff, world, spatial = self._wrench, self._diff, self._world, self._spatial
+        wrench, diff, world = self._wrench, self._diff, self._world
         for (a, b), target in zip(self._pairs, (self.generalized, self.known)):
             np.subtract(wrench[a], wrench[b], diff)
             np.matmul(diff, self._rot_t, out=world)  # back to the world frame
